@@ -8,7 +8,9 @@ import pytest
 
 import fauna_nb
 from fauna_nb.data import race_horse, race_horse_path
-from fauna_nb.video import FileVideo, VideoSource, open_video
+from fauna_nb.video import FileVideo, OpenCVVideo, VideoSource, open_video
+from fauna_nb.video.frame_index import Decoder
+from fauna_nb.video.pyav_file import PyAVVideo
 
 
 @pytest.fixture
@@ -231,21 +233,47 @@ def test_gif_reads_all_frames_with_its_frame_rate(tmp_path, numbered_frames):
             assert np.abs(got[10:18, 12 + i:20 + i].mean((0, 1)) - (255, 40, 40)).max() < 25
 
 
-def test_a_seek_that_misses_falls_back_to_decoding_forward(tmp_path, write_video,
-                                                           numbered_frames, monkeypatch):
+def test_opencv_seek_that_misses_falls_back_to_decoding_forward(tmp_path, write_video,
+                                                                  numbered_frames, monkeypatch):
     path = tmp_path / "synthetic.mp4"
     write_video(path, numbered_frames(30), "mp4v")
-    with open_video(path) as video:
+    with open_video(path, backend="opencv") as video:
         reference = [f.copy() for f in video]
-    with open_video(path, cache_mb=0) as video:
-        monkeypatch.setattr(FileVideo, "_landed", lambda self, index: False)  # seeks all "miss"
+    with open_video(path, cache_mb=0, backend="opencv") as video:
+        assert isinstance(video, OpenCVVideo)
+        monkeypatch.setattr(OpenCVVideo, "_landed", lambda self, index: False)  # seeks "miss"
         for i in (25, 3, 29, 10):
             assert np.array_equal(video[i], reference[i]), i
         assert len(video) == 30
 
 
+def test_pyav_seek_that_lands_late_falls_back_to_earlier_key_frames(monkeypatch):
+    with open_video(race_horse_path(), cache_mb=0) as video:
+        reference = {i: video[i].copy() for i in (0, 100, 101, 300)}
+    late = Decoder.seek
+
+    def seek_too_far(self, pts):  # every seek lands on the last key frame
+        late(self, int(self.stream.duration or 0) * 10)
+
+    monkeypatch.setattr(Decoder, "seek", seek_too_far)
+    with open_video(race_horse_path(), cache_mb=0) as video:
+        assert isinstance(video, PyAVVideo)
+        for i in (300, 100, 101, 0):
+            assert np.array_equal(video[i], reference[i]), i
+
+
+def test_backend_choice_and_its_errors():
+    with FileVideo(race_horse_path(), cache_mb=8) as video:
+        assert isinstance(video, PyAVVideo) and video.backend == "pyav"
+    with FileVideo(race_horse_path(), backend="opencv", cache_mb=8) as video:
+        assert isinstance(video, OpenCVVideo) and isinstance(video, FileVideo)
+    with pytest.raises(ValueError, match="backend must be one of"):
+        open_video(race_horse_path(), backend="gstreamer")
+
+
 def test_recycled_buffers_never_overwrite_frames_still_held(horse_digests):
-    with open_video(race_horse_path(), cache_mb=8) as video:  # holds ~5 frames
+    # OpenCV decodes into recycled buffers; PyAV allocates each frame
+    with open_video(race_horse_path(), cache_mb=8, backend="opencv") as video:  # ~5 frames
         held = {i: video[i] for i in (0, 1, 2)}
         view = video[3][100:200, 100:300]  # a view keeps its frame alive too
         view_digest = horse_digests.of(view)

@@ -189,6 +189,11 @@ class FrameIndex:
         The frame count the container states (0 if it states none).
     mode : str
         ``"packets"`` (packet scan, tail decoded) or ``"decode"`` (full decode).
+    damaged : ndarray, int64
+        Frames decoded from packets the demuxer flagged corrupt (typically the
+        last, cut-off frame of a truncated file). Their damaged part is whatever
+        the decoder conceals it with, which may depend on what was decoded
+        before: such a frame can differ between a sequential decode and a seek.
     seekable : bool
         False when the file has no usable time stamps: frames are then found by
         decoding forward from the start.
@@ -201,6 +206,7 @@ class FrameIndex:
     reported: int = 0
     mode: str = "packets"
     seekable: bool = True
+    damaged: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def __post_init__(self):
         self.position = {int(p): i for i, p in enumerate(self.pts)}
@@ -338,7 +344,9 @@ def build_index(path, mode: str = "auto") -> FrameIndex:
             return _decode_all(path, reported)  # frames the packets did not announce
         pts = np.concatenate([pts[~inside], np.array(got, np.int64)])
         pts.sort()
-    return FrameIndex(pts, key_pts, tb, careful, reported, "packets", True)
+    bad = {r[0] for r in rows if r[3] and not r[2]}
+    damaged = np.array([i for i, p in enumerate(pts.tolist()) if p in bad], np.int64)
+    return FrameIndex(pts, key_pts, tb, careful, reported, "packets", True, damaged)
 
 
 def cached_index(path: Path, mode: str = "auto") -> FrameIndex:

@@ -146,6 +146,15 @@ class PyAVVideo(FileVideo):
         return float(self._timestamps[self._check_index(index)])
 
     @property
+    def damaged_frames(self) -> np.ndarray:
+        """Indices of frames decoded from packets flagged corrupt (e.g. a truncated last one).
+
+        Their damaged part is decoder concealment and may differ between a
+        sequential decode and a seek; every other frame is exact.
+        """
+        return self._index.damaged.copy()
+
+    @property
     def index(self) -> FrameIndex:
         """The frame index (pts of every frame, key frames, time base)."""
         return self._index

@@ -22,6 +22,16 @@ Rows:
   ...`` vs a plain ``cap.set(CAP_PROP_POS_FRAMES, i); cap.read()`` per frame;
 * random jumps, uncached (ms/frame): for information; both must seek.
 
+Second table, "back ends": the default PyAV reader (``backend="pyav"``) beside
+today's OpenCV seek path (``backend="opencv"``, the reader fauna_nb used before),
+both through ``open_video`` with the same cache, on the bundled clip and on a
+catalogue-style H.264 file with B-frames (``fauna_nb.video.catalogue`` settings:
+x264, 3 B-frames, key frame every 12 frames; 240 frames of the clip resized to
+640x360): random jumps (ms/frame, cache emptied before each jump), backward
+stepping from the end (ms/frame, read-ahead allowed: that is what it is for),
+sequential reading (frames/s, decode + RGB). Rounds alternate between the back
+ends; medians are printed. ``--only backends`` runs just this table.
+
 Threads: BLAS pinned to 1 (threadpoolctl); OpenCV image functions to 1
 (``cv2.setNumThreads(1)``); the FFmpeg decoder keeps its default threads, for
 both fauna_nb and the baselines. Times are wall clock (decoding is
@@ -156,15 +166,111 @@ def ours_uncached(path: Path, indices) -> float:
         return 1e3 * (time.perf_counter() - t0) / len(indices)
 
 
+def catalogue_h264(path: Path, n_frames: int = 240, size=(640, 360)) -> Path:
+    """The clip's first frames, resized, as a catalogue-style H.264 MP4 with B-frames."""
+    from fauna_nb.video.catalogue import KINDS, write_entry
+
+    src = cv2.VideoCapture(str(race_horse_path()))
+    frames = []
+    while len(frames) < n_frames:
+        ok, bgr = src.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(cv2.resize(bgr, size, interpolation=cv2.INTER_AREA),
+                                   cv2.COLOR_BGR2RGB))
+    src.release()
+    entry = next(k for k in KINDS if k.name == "h264_bframes")
+    return write_entry(entry, path, np.stack(frames))
+
+
+def _jumps_ms(path, backend, indices) -> float:
+    with open_video(path, backend=backend) as video:
+        video[0]
+        t0 = time.perf_counter()
+        for i in indices:
+            video.cache.clear()
+            video[int(i)]
+        return 1e3 * (time.perf_counter() - t0) / len(indices)
+
+
+def _backward_ms(path, backend, steps) -> float:
+    with open_video(path, backend=backend) as video:
+        n = len(video)
+        video[0]
+        t0 = time.perf_counter()
+        for i in range(n - 1, max(-1, n - 1 - steps), -1):
+            video[i]
+        return 1e3 * (time.perf_counter() - t0) / min(steps, n)
+
+
+def _sequential_fps(path, backend) -> float:
+    with open_video(path, backend=backend, cache_mb=64) as video:
+        n = len(video)
+        t0 = time.perf_counter()
+        for _ in video:
+            pass
+        return n / (time.perf_counter() - t0)
+
+
+def backend_table(files: dict, rng, steps: int, rounds: int = 3) -> list:
+    """Rows (file, measure, pyav, opencv, opencv/pyav or pyav/opencv, met)."""
+    rows = []
+    for label, path in files.items():
+        with open_video(path, cache_mb=1) as a, open_video(path, backend="opencv",
+                                                           cache_mb=1) as b:
+            n_av, n_cv = len(a), len(b)
+        jumps = rng.integers(0, min(n_av, n_cv), 30)
+        res = {k: {"pyav": [], "opencv": []} for k in ("jump", "back", "seq")}
+        for _ in range(rounds):
+            for backend in ("pyav", "opencv"):
+                res["jump"][backend].append(_jumps_ms(path, backend, jumps))
+                res["back"][backend].append(_backward_ms(path, backend, steps))
+                res["seq"][backend].append(_sequential_fps(path, backend))
+        med = {k: {b: float(np.median(v)) for b, v in d.items()} for k, d in res.items()}
+        rows.append((label, f"frames (len): pyav {n_av}, opencv {n_cv}", None, None, None, None))
+        for key, what in (("jump", "random jump, uncached (ms)"),
+                          ("back", "backward step (ms)")):
+            av_, cv_ = med[key]["pyav"], med[key]["opencv"]
+            rows.append((label, what, av_, cv_, cv_ / av_, av_ <= cv_))
+        av_, cv_ = med["seq"]["pyav"], med["seq"]["opencv"]
+        rows.append((label, "sequential read (frames/s)", av_, cv_, av_ / cv_, None))
+    return rows
+
+
+def print_backend_table(rows) -> None:
+    header = (f"{'file':<17} | {'measure':<34} | {'pyav':>8} | {'opencv':>8} | "
+              f"{'speed-up':>8} | result")
+    print("\nback ends: PyAV (default) vs OpenCV seek path (before), same run")
+    print(header)
+    print("-" * len(header))
+    for label, what, av_, cv_, ratio, met in rows:
+        if av_ is None:
+            print(f"{label:<17} | {what}")
+            continue
+        result = "" if met is None else ("met: pyav <= opencv" if met else "MISSED")
+        print(f"{label:<17} | {what:<34} | {av_:8.2f} | {cv_:8.2f} | {ratio:7.2f}x | {result}")
+    print("speed-up: opencv time / pyav time (ms rows), pyav / opencv rate (frames/s row)")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=150, help="backward steps per run")
+    parser.add_argument("--only", choices=["all", "backends"], default="all",
+                        help="'backends': only the PyAV-vs-OpenCV table")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     rng = np.random.default_rng(0)
-    print(f"fauna_nb video benchmark | OpenCV {cv2.__version__} | {os.cpu_count()} CPUs | "
-          f"load {os.getloadavg()[0]:.1f}")
+    import av
+
+    print(f"fauna_nb video benchmark | OpenCV {cv2.__version__} | PyAV {av.__version__} | "
+          f"{os.cpu_count()} CPUs | load {os.getloadavg()[0]:.1f}")
     print("threads: BLAS 1, OpenCV functions 1, FFmpeg decoder default; wall-clock times")
+    with single_threaded_blas(), tempfile.TemporaryDirectory() as tmp:
+        files = {"H.264 960x540": race_horse_path(),
+                 "H.264 B 640x360": catalogue_h264(Path(tmp) / "catalogue_h264.mp4")}
+        print_backend_table(backend_table(files, rng, args.steps))
+    if args.only == "backends":
+        return 0
     rows = []
     with single_threaded_blas(), tempfile.TemporaryDirectory() as tmp:
         files = {"MPEG-4 640x480": synthesise(Path(tmp) / "synthetic_640x480.mp4"),

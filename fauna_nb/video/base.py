@@ -98,6 +98,20 @@ class VideoSource(abc.ABC):
         return len(self) / self._fps
 
     @property
+    def timestamps(self) -> np.ndarray:
+        """Time of every frame in seconds from the first, float64 ``(n,)``: ``i / fps``.
+
+        Video files with a variable frame rate override this with their
+        container's time stamps; motion tables should take their times from here.
+        """
+        return np.arange(len(self)) / self._fps
+
+    @property
+    def times(self) -> np.ndarray:
+        """Same as :attr:`timestamps`."""
+        return self.timestamps
+
+    @property
     def closed(self) -> bool:
         """Whether :meth:`close` has been called."""
         return self._closed

@@ -80,13 +80,3 @@ class FileVideo(VideoSource):
         if cls is FileVideo:
             cls = _backend_class(backend)
         return super().__new__(cls)
-
-    @property
-    def timestamps(self) -> np.ndarray:
-        """Presentation time of every frame in seconds from the first, float64 ``(n,)``."""
-        return np.arange(len(self)) / self._fps
-
-    @property
-    def times(self) -> np.ndarray:
-        """Same as :attr:`timestamps` (the name the motion table's time column reads)."""
-        return self.timestamps

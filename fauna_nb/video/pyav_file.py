@@ -135,7 +135,8 @@ class PyAVVideo(FileVideo):
 
         For constant-rate video (every pts within 1.5 time-base ticks of
         ``i / fps``) exactly ``i / fps``; for variable frame rate the container's
-        time stamps; with ``fps=`` given, ``i / fps``. A read-only array.
+        time stamps; with ``fps=`` given, ``i / fps``. A read-only array
+        (:attr:`times` is the same).
         """
         out = self._timestamps[: self._n]
         out.setflags(write=False)

@@ -231,3 +231,10 @@ def test_gif_fallback_reader(tmp_path, numbered_frames):
     (tmp_path / "bad.gif").write_bytes(b"GIF89a nonsense")
     with pytest.raises(ValueError, match="corrupt|cannot read"):
         open_video(tmp_path / "bad.gif")
+
+
+def test_every_source_has_timestamps_at_its_frame_rate(numbered_frames):
+    video = open_video(numbered_frames(5), fps=10)
+    assert np.array_equal(video.timestamps, np.arange(5) / 10)
+    assert np.array_equal(video.times, video.timestamps)
+    assert video.time(4) == pytest.approx(0.4)

@@ -42,8 +42,8 @@ def open_video(source, *, fps: float | None = None, cache_mb: float = 256,
     Parameters
     ----------
     source : str, os.PathLike, sequence of paths, numpy.ndarray or VideoSource
-        * a video file (mp4, mov, avi, mkv, webm, ... anything OpenCV's FFmpeg
-          backend decodes) or an animated GIF;
+        * a video file (mp4, mov, avi, mkv, webm, ... anything FFmpeg decodes),
+          read frame-exactly with PyAV, or an animated GIF;
         * a folder of images, a glob pattern (``"shots/*.png"``), a single
           image, or a list of image files -- see :class:`ImageSequence`;
         * an ``(n_frames, height, width, 3)`` (or ``(n, h, w)`` grey) uint8
@@ -55,7 +55,9 @@ def open_video(source, *, fps: float | None = None, cache_mb: float = 256,
     cache_mb : float, default 256
         Memory budget of the LRU cache of decoded frames, in MiB.
     **options
-        Passed to the source class (for video files: ``max_chunk``).
+        Passed to the source class. For video files: ``backend`` (``"pyav"``,
+        the default, or ``"opencv"``), ``max_chunk``, and for PyAV ``index``
+        (``"auto"`` or ``"decode"``); see :class:`FileVideo`.
 
     Returns
     -------

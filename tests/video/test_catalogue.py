@@ -149,6 +149,22 @@ def test_rotated_file_is_upright_like_opencv_shows_it(made):
         cap.release()
 
 
+@pytest.mark.parametrize("degrees", [180, 270, -90])
+def test_other_rotations_are_upright_like_opencv_shows_them(tmp_path, degrees):
+    import dataclasses
+
+    entry = dataclasses.replace(catalogue.entry("h264_rotated"), rotation=degrees, n_frames=6)
+    path = catalogue.write_entry(entry, tmp_path / "turned.mp4", catalogue.pattern_frames(6))
+    cap = cv2.VideoCapture(str(path))
+    with open_video(path) as video:
+        assert video.rotation == degrees % 360
+        for i in range(len(video)):
+            ok, bgr = cap.read()
+            assert ok and bgr.shape == video[i].shape
+            assert np.abs(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB).astype(int) - video[i]).mean() < 2
+    cap.release()
+
+
 @pytest.mark.parametrize("name", ["h264_bframes_cut90", "h265_cut90", "mjpeg_avi_cut90",
                                   "vp9_webm_cut90", "h264_editlist", "h264_vfr"])
 def test_full_decode_index_agrees_with_the_packet_scan(made, name):

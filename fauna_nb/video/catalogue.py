@@ -4,8 +4,9 @@ Used by the tests and the benchmark to check that :class:`~fauna_nb.video.FileVi
 is frame-exact on what cameras, phones and editors write: H.264 with B-frames,
 H.265, VP9/WebM, MPEG-4 Part 2, Motion-JPEG AVI, a variable-frame-rate MP4, an MP4
 whose edit list hides its first frames, a phone-style rotated MP4, fast-start and
-moov-at-end MP4s, and copies of them cut short. Whatever this FFmpeg build cannot
-encode is skipped (:func:`encodable`).
+moov-at-end MP4s, H.264 in Matroska, in MPEG-TS (which seeks by decoding time)
+and as a raw elementary stream (no time stamps at all), and copies of them cut
+short. Whatever this FFmpeg build cannot encode is skipped (:func:`encodable`).
 
 Run ``python -m fauna_nb.video.catalogue FOLDER`` to write the catalogue and
 print what was made.
@@ -82,6 +83,9 @@ KINDS: tuple[CatalogueEntry, ...] = (
     CatalogueEntry("h264_rotated", ".mp4", "libx264", options=_X264, rotation=90),
     CatalogueEntry("h264_faststart", ".mp4", "libx264", options=_X264, movflags="faststart"),
     CatalogueEntry("h264_moov_at_end", ".mp4", "libx264", options=_X264),
+    CatalogueEntry("h264_mkv", ".mkv", "libx264", options=_X264),
+    CatalogueEntry("h264_mpegts", ".ts", "libx264", options=_X264),
+    CatalogueEntry("h264_raw", ".h264", "libx264", options=_X264),
 )
 
 

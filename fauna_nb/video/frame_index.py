@@ -189,6 +189,10 @@ class FrameIndex:
         The frame count the container states (0 if it states none).
     mode : str
         ``"packets"`` (packet scan, tail decoded) or ``"decode"`` (full decode).
+    key_dts : ndarray, int64, shape (k,)
+        Decoding time stamps of the key frames.
+    seek_by_dts : bool
+        Whether seeks use ``key_dts`` (see :meth:`seek_ts`).
     damaged : ndarray, int64
         Frames decoded from packets the demuxer flagged corrupt (typically the
         last, cut-off frame of a truncated file). Their damaged part is whatever
@@ -207,13 +211,28 @@ class FrameIndex:
     mode: str = "packets"
     seekable: bool = True
     damaged: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    key_dts: np.ndarray | None = None
+    seek_by_dts: bool = False
 
     def __post_init__(self):
+        if self.key_dts is None:
+            self.key_dts = self.key_pts.copy()
         self.position = {int(p): i for i, p in enumerate(self.pts)}
         self.key_first = np.searchsorted(self.pts, self.key_pts)  # first frame at/after a key
 
     def __len__(self) -> int:
         return len(self.pts)
+
+    def seek_ts(self, k: int, other: bool = False) -> int:
+        """Time stamp to seek to for key frame ``k``.
+
+        MP4 and Matroska seek by presentation time; MPEG-TS lands after the key
+        frame unless given its decoding time. ``seek_by_dts`` records which
+        works for this file (learnt when a seek lands late); ``other`` asks for
+        the other one.
+        """
+        by_dts = self.seek_by_dts != other
+        return int(self.key_dts[k] if by_dts else self.key_pts[k])
 
     def gop_of(self, index: int) -> int:
         """Position in ``key_pts`` of the last key frame at or before frame ``index`` (-1: none)."""
@@ -235,7 +254,7 @@ def _scan_packets(path: Path):
             if packet.size == 0:
                 continue
             rows.append((packet.pts, bool(packet.is_keyframe), bool(packet.is_discard),
-                         bool(packet.is_corrupt)))
+                         bool(packet.is_corrupt), packet.dts))
     finally:
         container.close()
     return rows, tb, reported
@@ -260,35 +279,38 @@ def _decode_all(path: Path, reported: int) -> FrameIndex:
         a < b for a, b in zip(pts[:-1], pts[1:], strict=True))
     if not usable:  # count frames; times come from the frame rate
         return FrameIndex(np.arange(len(pts), dtype=np.int64), np.zeros(0, np.int64), tb,
-                          set(), reported, "decode", False)
+                          {-1}, reported, "decode", False)
     arr = np.asarray(pts, np.int64)
     key_pts = np.asarray(sorted({int(k) for k in keys} | {int(arr[0])}), np.int64)
     # a file that needed this is decoded single-threaded everywhere
     return FrameIndex(arr, key_pts, tb, set(range(-1, len(key_pts))), reported, "decode", True)
 
 
-def _decode_range(path: Path, start_pts: int | None, stop_pts: int | None) -> list[int] | None:
+def _decode_range(path: Path, seek_pts: int | None, start_pts: int | None,
+                  stop_pts: int | None) -> list[int] | None:
     """pts of the frames a sequential decode yields in ``[start_pts, stop_pts)``.
 
-    Decodes from the key frame at ``start_pts`` (``None``: from the file's start)
-    until a frame at or after ``stop_pts`` (``None``: the end). Returns None if the
-    decoder did not land on that key frame.
+    Decodes from the key frame at or before ``seek_pts`` (``None``: from the file's
+    start) until a frame at or after ``stop_pts`` (``None``: the end). Returns None
+    if the seek did not land on a key frame at or before ``start_pts``.
     """
     dec = Decoder(path, careful=True)
     try:
-        if start_pts is not None:
-            dec.seek(start_pts)
+        if seek_pts is not None:
+            dec.seek(seek_pts)
         out = []
         for f in dec.gen:
             if f.pts is None:
                 return None
-            if start_pts is not None and dec.floor is not None and dec.floor > start_pts:
+            if seek_pts is not None and dec.floor is not None and dec.floor > start_pts:
                 return None  # landed after the key frame asked for
             if start_pts is not None and f.pts < start_pts:
                 continue
             if stop_pts is not None and f.pts >= stop_pts:
                 break
             out.append(int(f.pts))
+        if seek_pts is not None and dec.floor is None:
+            return None  # the seek found no key frame at all (landed at the end)
         return out
     finally:
         dec.close()
@@ -324,8 +346,14 @@ def build_index(path, mode: str = "auto") -> FrameIndex:
     pts = np.array(sorted(shown), np.int64)
     key_pts = np.array(keys, np.int64)
     careful = set()
+    seek_by_dts = False
     last_key = None
-    for p, key, _discard, corrupt in rows:
+    key_dts = key_pts.copy()
+    for p, key, _discard, _corrupt, dts in rows:
+        if key and p is not None and dts is not None:
+            at = int(np.searchsorted(key_pts, p))
+            key_dts[at] = min(key_dts[at], dts)
+    for p, key, _discard, corrupt, _dts in rows:
         if key and p is not None:
             last_key = p
         if corrupt:
@@ -334,7 +362,16 @@ def build_index(path, mode: str = "auto") -> FrameIndex:
     for k in sorted(careful | {len(key_pts) - 1}):
         start = None if k < 0 else int(key_pts[k])
         stop = int(key_pts[k + 1]) if k + 1 < len(key_pts) else None
-        got = _decode_range(path, start, stop)
+        # seek to the GOP's key frame; if the container's seek misses, to the one
+        # before; at last decode from the start (always exact, slower)
+        seeks = [] if k < 0 else [int(key_pts[k]), int(key_dts[k])]
+        if k >= 1:
+            seeks.append(int(key_pts[k - 1]))
+        for attempt, seek in enumerate([*seeks, None]):
+            got = _decode_range(path, seek, start, stop)
+            if got is not None:
+                seek_by_dts = seek_by_dts or (attempt == 1 and key_dts[k] != key_pts[k])
+                break
         if got is None:
             return _decode_all(path, reported)
         lo = -np.inf if start is None else start
@@ -346,7 +383,8 @@ def build_index(path, mode: str = "auto") -> FrameIndex:
         pts.sort()
     bad = {r[0] for r in rows if r[3] and not r[2]}
     damaged = np.array([i for i, p in enumerate(pts.tolist()) if p in bad], np.int64)
-    return FrameIndex(pts, key_pts, tb, careful, reported, "packets", True, damaged)
+    return FrameIndex(pts, key_pts, tb, careful, reported, "packets", True, damaged, key_dts,
+                      seek_by_dts)
 
 
 def cached_index(path: Path, mode: str = "auto") -> FrameIndex:

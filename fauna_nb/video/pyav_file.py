@@ -192,19 +192,26 @@ class PyAVVideo(FileVideo):
         return max(1, min(self._max_chunk, room))
 
     def _position(self, dec: Decoder, i: int, k: int, attempt: int) -> None:
-        """Put ``dec`` where decoding forward reaches frame ``i`` (key-frame position ``k``)."""
+        """Put ``dec`` where decoding forward reaches frame ``i`` (key-frame position ``k``).
+
+        ``attempt`` 0: continue if the decoder is already in the run leading to
+        ``i``, else seek to key frame ``k``; 1: seek to it by the other time stamp
+        (pts/dts); 2: seek to the key frame before; 3: decode from the start.
+        """
         index = self._index
         if not index.seekable or k < 0:
             if dec.next is None or dec.next > i or attempt > 0:
                 dec.rewind()
             return
-        start = int(index.key_first[k])
         if attempt == 0:
+            start = int(index.key_first[k])
             if dec.next is not None and start <= dec.next <= i:
                 return  # already inside the run that leads to i: keep decoding
-            dec.seek(index.key_pts[k])
-        elif attempt == 1 and k >= 1:
-            dec.seek(index.key_pts[k - 1])
+            dec.seek(index.seek_ts(k))
+        elif attempt == 1:
+            dec.seek(index.seek_ts(k, other=True))
+        elif attempt == 2 and k >= 1:
+            dec.seek(index.seek_ts(k - 1))
         else:
             dec.rewind()
 
@@ -216,7 +223,7 @@ class PyAVVideo(FileVideo):
                 if frame.pts is None:
                     continue
                 if dec.floor is not None and dec.floor > target:
-                    raise _Missed  # the seek landed after frame i
+                    raise _Missed("late")  # the seek landed after frame i
                 if dec.floor is not None and frame.pts < dec.floor:
                     continue  # leading frames of an open GOP, not decodable from here
                 j = index.position.get(int(frame.pts))
@@ -230,30 +237,36 @@ class PyAVVideo(FileVideo):
             if j == i:
                 return self._convert(frame)
             if j > i:
-                raise _Missed  # frame i never came
+                raise _Missed("lost")  # frame i never came
             if j >= keep_from and j not in self._cache:
                 self._put(j, self._convert(frame))
-        raise _Missed  # the end came first
+        raise _Missed("late" if dec.floor is None else "lost")  # the end came first
 
     def _decode_to(self, i: int, keep_from: int) -> np.ndarray:
         index = self._index
         k = index.gop_of(i)
-        # the fast (frame-threaded) decoder first, unless this GOP is known to need care;
-        # then single-threaded: from the key frame, the one before it, the file's start
-        plan = [(True, 0), (True, 1), (True, 2)]
-        if k not in index.careful:
-            plan.insert(0, (False, 0))
-        for careful, attempt in plan:
+        # the fast (frame-threaded) decoder unless this GOP is known to need care; a
+        # frame lost on the way switches to single-threaded decoding, a seek that
+        # lands late moves on to the next attempt of _position
+        careful = k in index.careful
+        attempt = tries = 0
+        while attempt < 4 and tries < 8:
+            tries += 1
             dec = self._decoder(careful)
             errors = dec.errors
             self._position(dec, i, k, attempt)
             try:
                 frame = self._run(dec, i, keep_from)
-            except _Missed:
+            except _Missed as miss:
                 dec.next = None  # unknown: the next read seeks
-                if not careful:  # frame threads may drop frames around a bad packet
+                if miss.args[0] == "lost" and not careful:
+                    careful = True  # frame threads may drop frames around a bad packet
                     index.careful.add(k)
+                else:
+                    attempt += 1
                 continue
+            if attempt == 1 and k >= 0 and index.key_dts[k] != index.key_pts[k]:
+                index.seek_by_dts = not index.seek_by_dts  # the other time stamp works here
             if dec.errors != errors and not careful:
                 index.careful.add(k)  # decode this GOP single-threaded from now on
             return frame

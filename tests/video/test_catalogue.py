@@ -107,6 +107,8 @@ def test_every_frame_equals_the_sequential_decode(made, references, name):
         assert all(got[i].shape == expected[i].shape for i in damaged)
         # time stamps: the decoder's, and exactly i / fps when those are evenly spaced
         tick = float(video.index.time_base)
+        if np.isnan(seconds).any():  # a raw stream: no time stamps, frames at the stated rate
+            seconds = np.arange(len(video)) / video.fps
         np.testing.assert_allclose(video.timestamps, seconds - seconds[0], atol=1.5 * tick)
         assert video.fps == pytest.approx(entry.fps, rel=0.2 if entry.vfr else 1e-9)
         if entry.vfr:
@@ -166,7 +168,8 @@ def test_other_rotations_are_upright_like_opencv_shows_them(tmp_path, degrees):
 
 
 @pytest.mark.parametrize("name", ["h264_bframes_cut90", "h265_cut90", "mjpeg_avi_cut90",
-                                  "vp9_webm_cut90", "h264_editlist", "h264_vfr"])
+                                  "vp9_webm_cut90", "h264_editlist", "h264_vfr",
+                                  "h264_mpegts_cut90"])
 def test_full_decode_index_agrees_with_the_packet_scan(made, name):
     if name not in made:
         pytest.skip("encoder missing")

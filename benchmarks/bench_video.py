@@ -29,7 +29,9 @@ catalogue-style H.264 file with B-frames (``fauna_nb.video.catalogue`` settings:
 x264, 3 B-frames, key frame every 12 frames; 240 frames of the clip resized to
 640x360): random jumps (ms/frame, cache emptied before each jump), backward
 stepping from the end (ms/frame, read-ahead allowed: that is what it is for),
-sequential reading (frames/s, decode + RGB). Rounds alternate between the back
+sequential reading (frames/s, decode + RGB), opening (ms: PyAV builds its frame
+index, OpenCV probes the length; PyAV's in-memory index cache is emptied first).
+Rounds alternate between the back
 ends; medians are printed. ``--only backends`` runs just this table.
 
 Threads: BLAS pinned to 1 (threadpoolctl); OpenCV image functions to 1
@@ -203,6 +205,17 @@ def _backward_ms(path, backend, steps) -> float:
         return 1e3 * (time.perf_counter() - t0) / min(steps, n)
 
 
+def _open_ms(path, backend) -> float:
+    """Opening a file (index or length probe) and reading frame 0, a fresh index each time."""
+    from fauna_nb.video import frame_index
+
+    frame_index._index_cache.clear()
+    t0 = time.perf_counter()
+    with open_video(path, backend=backend) as video:
+        video[0]
+    return 1e3 * (time.perf_counter() - t0)
+
+
 def _sequential_fps(path, backend) -> float:
     with open_video(path, backend=backend, cache_mb=64) as video:
         n = len(video)
@@ -220,18 +233,19 @@ def backend_table(files: dict, rng, steps: int, rounds: int = 3) -> list:
                                                            cache_mb=1) as b:
             n_av, n_cv = len(a), len(b)
         jumps = rng.integers(0, min(n_av, n_cv), 30)
-        res = {k: {"pyav": [], "opencv": []} for k in ("jump", "back", "seq")}
+        res = {k: {"pyav": [], "opencv": []} for k in ("open", "jump", "back", "seq")}
         for _ in range(rounds):
             for backend in ("pyav", "opencv"):
+                res["open"][backend].append(_open_ms(path, backend))
                 res["jump"][backend].append(_jumps_ms(path, backend, jumps))
                 res["back"][backend].append(_backward_ms(path, backend, steps))
                 res["seq"][backend].append(_sequential_fps(path, backend))
         med = {k: {b: float(np.median(v)) for b, v in d.items()} for k, d in res.items()}
         rows.append((label, f"frames (len): pyav {n_av}, opencv {n_cv}", None, None, None, None))
         for key, what in (("jump", "random jump, uncached (ms)"),
-                          ("back", "backward step (ms)")):
+                          ("back", "backward step (ms)"), ("open", "open + frame 0 (ms)")):
             av_, cv_ = med[key]["pyav"], med[key]["opencv"]
-            rows.append((label, what, av_, cv_, cv_ / av_, av_ <= cv_))
+            rows.append((label, what, av_, cv_, cv_ / av_, av_ <= cv_ if key != "open" else None))
         av_, cv_ = med["seq"]["pyav"], med["seq"]["opencv"]
         rows.append((label, "sequential read (frames/s)", av_, cv_, av_ / cv_, None))
     return rows

@@ -271,6 +271,16 @@ def test_backend_choice_and_its_errors():
         open_video(race_horse_path(), backend="gstreamer")
 
 
+def test_without_pyav_file_video_warns_and_uses_opencv(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "av", None)  # "import av" now fails
+    with pytest.warns(UserWarning, match="PyAV"):
+        video = FileVideo(race_horse_path(), cache_mb=8)
+    with video:
+        assert isinstance(video, OpenCVVideo) and len(video) == 540
+
+
 def test_recycled_buffers_never_overwrite_frames_still_held(horse_digests):
     # OpenCV decodes into recycled buffers; PyAV allocates each frame
     with open_video(race_horse_path(), cache_mb=8, backend="opencv") as video:  # ~5 frames

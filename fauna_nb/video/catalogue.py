@@ -5,8 +5,8 @@ is frame-exact on what cameras, phones and editors write: H.264 with B-frames,
 H.265, VP9/WebM, MPEG-4 Part 2, Motion-JPEG AVI, a variable-frame-rate MP4, an MP4
 whose edit list hides its first frames, a phone-style rotated MP4, fast-start and
 moov-at-end MP4s, H.264 in Matroska, in MPEG-TS (which seeks by decoding time)
-and as a raw elementary stream (no time stamps at all), and copies of them cut
-short. Whatever this FFmpeg build cannot encode is skipped (:func:`encodable`).
+and as a raw elementary stream (no time stamps at all), 10-bit H.264, MPEG-2 in
+an MPEG program stream and AV1, and copies of them cut short. Whatever this FFmpeg build cannot encode is skipped (:func:`encodable`).
 
 Run ``python -m fauna_nb.video.catalogue FOLDER`` to write the catalogue and
 print what was made.
@@ -86,6 +86,11 @@ KINDS: tuple[CatalogueEntry, ...] = (
     CatalogueEntry("h264_mkv", ".mkv", "libx264", options=_X264),
     CatalogueEntry("h264_mpegts", ".ts", "libx264", options=_X264),
     CatalogueEntry("h264_raw", ".h264", "libx264", options=_X264),
+    CatalogueEntry("h264_10bit", ".mp4", "libx264", options=_X264, pix_fmt="yuv420p10le"),
+    CatalogueEntry("mpeg2_mpg", ".mpg", "mpeg2video", options={"g": "12", "bf": "2",
+                                                             "qscale": "4"}),
+    CatalogueEntry("av1_mkv", ".mkv", "libsvtav1", options={"preset": "12", "g": "12",
+                                                           "svtav1-params": "lp=1"}),
 )
 
 

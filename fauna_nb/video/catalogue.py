@@ -6,7 +6,8 @@ H.265, VP9/WebM, MPEG-4 Part 2, Motion-JPEG AVI, a variable-frame-rate MP4, an M
 whose edit list hides its first frames, a phone-style rotated MP4, fast-start and
 moov-at-end MP4s, H.264 in Matroska, in MPEG-TS (which seeks by decoding time)
 and as a raw elementary stream (no time stamps at all), 10-bit H.264, MPEG-2 in
-an MPEG program stream and AV1, and copies of them cut short. Whatever this FFmpeg build cannot encode is skipped (:func:`encodable`).
+an MPEG program stream and AV1, and copies of them cut short. Whatever this
+FFmpeg build cannot encode is skipped (:func:`encodable`).
 
 Run ``python -m fauna_nb.video.catalogue FOLDER`` to write the catalogue and
 print what was made.

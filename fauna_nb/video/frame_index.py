@@ -77,10 +77,13 @@ def open_stream(path: Path):
             f"cannot read {str(path)!r} as a video: it holds no video stream "
             f"(streams found: {', '.join(kinds)})"
         )
-    # cover art and thumbnails are video streams too: prefer a real one
+    # cover art and thumbnails are video streams too: FFmpeg's choice of the "best"
+    # stream skips them and prefers the default stream with several frames
     still = av.stream.Disposition.attached_pic | av.stream.Disposition.timed_thumbnails
-    moving = [s for s in streams if not (s.disposition & still)]
-    stream = (moving or list(streams))[0]
+    stream = container.streams.best("video")
+    if stream is None or stream.disposition & still:
+        moving = [s for s in streams if not (s.disposition & still)]
+        stream = (moving or list(streams))[0]
     ctx = stream.codec_context
     if ctx is None or ctx.codec is None or not ctx.codec.is_decoder:
         name = getattr(getattr(stream, "codec_context", None), "name", None) or "unknown"

@@ -97,7 +97,12 @@ class PyAVVideo(FileVideo):
         self.codec = stream.codec_context.name
         self._closed = False
         self._height = self._width = None
-        first = self._decode_to(0, 0)
+        try:
+            first = self._decode_to(0, 0)
+        except IndexError:
+            self.close()
+            raise ValueError(f"video {str(path)!r} has zero readable frames: its first frame "
+                             "does not decode") from None
         self._height, self._width = first.shape[:2]
         self._put(0, first)
         given = fps is not None

@@ -81,6 +81,9 @@ class PyAVVideo(FileVideo):
         self._closed = True  # until the decoder is open
         self._decoders: dict[bool, Decoder] = {}
         path, max_chunk = check_file(path, max_chunk)
+        given = fps is not None
+        if given:
+            fps = check_fps(fps)  # before anything is opened
         self._path = path
         self._max_chunk = max_chunk
         self._lock = threading.RLock()
@@ -105,8 +108,7 @@ class PyAVVideo(FileVideo):
                              "does not decode") from None
         self._height, self._width = first.shape[:2]
         self._put(0, first)
-        given = fps is not None
-        self._fps = check_fps(fps if given else self._stated_fps(stream))
+        self._fps = fps if given else check_fps(self._stated_fps(stream))
         self._timestamps = self._make_timestamps(from_stream=not given)
 
     # -- metadata --------------------------------------------------------------------------

@@ -293,31 +293,40 @@ def _decode_all(path: Path, reported: int) -> FrameIndex:
 
 
 def _decode_range(path: Path, seek_pts: int | None, start_pts: int | None,
-                  stop_pts: int | None) -> list[int] | None:
+                  stop_pts: int | None, careful: bool = True) -> list[int] | None:
     """pts of the frames a sequential decode yields in ``[start_pts, stop_pts)``.
 
     Decodes from the key frame at or before ``seek_pts`` (``None``: from the file's
     start) until a frame at or after ``stop_pts`` (``None``: the end). Returns None
-    if the seek did not land on a key frame at or before ``start_pts``.
+    if the seek did not land on a key frame at or before ``start_pts``. Not
+    ``careful``: with frame threads, and if the decoder rejects a packet, again
+    with slice threads only (frame threads may drop frames next to a bad packet).
     """
-    dec = Decoder(path, careful=True)
+    got, errors = _decode_range_once(path, seek_pts, start_pts, stop_pts, careful)
+    if errors and not careful:
+        got, errors = _decode_range_once(path, seek_pts, start_pts, stop_pts, True)
+    return got
+
+
+def _decode_range_once(path, seek_pts, start_pts, stop_pts, careful):
+    dec = Decoder(path, careful=careful)
     try:
         if seek_pts is not None:
             dec.seek(seek_pts)
         out = []
         for f in dec.gen:
             if f.pts is None:
-                return None
+                return None, dec.errors
             if seek_pts is not None and dec.floor is not None and dec.floor > start_pts:
-                return None  # landed after the key frame asked for
+                return None, dec.errors  # landed after the key frame asked for
             if start_pts is not None and f.pts < start_pts:
                 continue
             if stop_pts is not None and f.pts >= stop_pts:
                 break
             out.append(int(f.pts))
         if seek_pts is not None and dec.floor is None:
-            return None  # the seek found no key frame at all (landed at the end)
-        return out
+            return None, dec.errors  # the seek found no key frame (landed at the end)
+        return out, dec.errors
     finally:
         dec.close()
 
@@ -374,7 +383,7 @@ def build_index(path, mode: str = "auto") -> FrameIndex:
         if k >= 1:
             seeks.append(int(key_pts[k - 1]))
         for attempt, seek in enumerate([*seeks, None]):
-            got = _decode_range(path, seek, start, stop)
+            got = _decode_range(path, seek, start, stop, careful=k in careful)
             if got is not None:
                 seek_by_dts = seek_by_dts or (attempt == 1 and key_dts[k] != key_pts[k])
                 break

@@ -122,3 +122,22 @@ def test_unknown_codec_is_named_as_undecodable(tmp_path):
 def test_index_mode_is_checked():
     with pytest.raises(ValueError, match="index mode"):
         open_video(race_horse_path(), index="guess")
+
+
+def test_threads_sharing_one_video_get_the_right_frames(horse_digests):
+    import threading
+
+    errors = []
+    with open_video(race_horse_path(), cache_mb=16) as video:
+
+        def worker(seed):
+            for i in np.random.default_rng(seed).integers(0, 540, 8):
+                if horse_digests.of(video[int(i)]) != horse_digests[int(i)]:
+                    errors.append(int(i))
+
+        threads = [threading.Thread(target=worker, args=(s,)) for s in (1, 2, 3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    assert errors == []

@@ -44,6 +44,7 @@ _LAZY = {
     "butterworth": "fauna_nb.motion",
     "compute_stride_table": "fauna_nb.motion",
     "detect_hoof_events": "fauna_nb.motion",
+    "compare": "fauna_nb.motion",
     "read_dlc": "fauna_nb.io.dlc",
     "write_dlc": "fauna_nb.io.dlc",
     "write_trc": "fauna_nb.io.opensim",

@@ -8,6 +8,15 @@ from __future__ import annotations
 
 import importlib
 
+from .compare import (
+    CompareResult,
+    PointSeries,
+    bland_altman,
+    compare,
+    plot_bland_altman,
+    point_series,
+    umeyama,
+)
 from .filters import (
     ResidualAnalysis,
     butterworth,
@@ -55,8 +64,12 @@ __all__ = [
     "COLUMN_LEVELS",
     "QUADRUPED_LIMBS",
     "TABLE_SCHEMA",
+    "CompareResult",
+    "PointSeries",
     "ResidualAnalysis",
     "angles_from_dataframe",
+    "bland_altman",
+    "compare",
     "append_provenance",
     "butterworth",
     "classify_gait",
@@ -73,10 +86,13 @@ __all__ = [
     "motion_from_dataframe",
     "motion_to_dataframe",
     "normalize_cycles",
+    "plot_bland_altman",
+    "point_series",
     "residual_analysis",
     "savgol",
     "signal_columns",
     "to_long",
+    "umeyama",
     "winter_cutoff_correction",
     *_PLOTS,
 ]

@@ -291,7 +291,8 @@ class CompareResult:
         pct = f" ({self.mean_error_pct:.2f} % of height)" if self.mean_error_pct is not None else ""
         ang = ""
         if len(self.angles):
-            ang = f"; angle RMSE median {self.angles['rmse'].median():.2f} deg over {len(self.angles)}"
+            med = self.angles["rmse"].median()
+            ang = f"; angle RMSE median {med:.2f} deg over {len(self.angles)} angles"
         return (
             f"{len(self.points)} points, lag {self.lag} frames, {self.transform['alignment']} "
             f"alignment: mean 3D error {self.mean_error * 1000:.1f} mm{pct}{ang}"
@@ -316,7 +317,9 @@ def bland_altman(estimate, reference) -> dict:
     a = np.asarray(estimate, dtype=float).ravel()
     b = np.asarray(reference, dtype=float).ravel()
     if a.shape != b.shape:
-        raise ValueError(f"estimate and reference must have the same length, got {a.shape}, {b.shape}")
+        raise ValueError(
+            f"estimate and reference must have the same length, got {a.shape}, {b.shape}"
+        )
     ok = np.isfinite(a) & np.isfinite(b)
     a, b = a[ok], b[ok]
     d = a - b
@@ -338,7 +341,7 @@ def _angle_table(est: pd.DataFrame, ref: pd.DataFrame, lag: int) -> pd.DataFrame
     rows = {}
     if not (isinstance(est, pd.DataFrame) and isinstance(ref, pd.DataFrame)):
         return pd.DataFrame(columns=["rmse", "bias", "sd", "loa_low", "loa_high", "n"])
-    units = (est.attrs.get("units", {}).get("angle", "deg"), ref.attrs.get("units", {}).get("angle", "deg"))
+    units = [d.attrs.get("units", {}).get("angle", "deg") for d in (est, ref)]
     conv = [1.0 if u == "deg" else np.rad2deg(1.0) for u in units]
     cols = [c for c in est.columns if c[1] == "angle" and c in ref.columns]
     se, sr = _overlap(len(est), len(ref), lag)
@@ -502,5 +505,7 @@ def plot_bland_altman(estimate, reference, *, ax=None, label: str = "", unit: st
         ax.axhline(v, color="k", lw=1, ls=ls)
     ax.set_xlabel(f"mean of the two {label} ({unit})".replace("  ", " "))
     ax.set_ylabel(f"estimate - reference ({unit})")
-    ax.set_title(f"bias {ba['bias']:.2f}, 95 % limits [{ba['loa_low']:.2f}, {ba['loa_high']:.2f}] {unit}")
+    ax.set_title(
+        f"bias {ba['bias']:.2f}, 95 % limits [{ba['loa_low']:.2f}, {ba['loa_high']:.2f}] {unit}"
+    )
     return ax

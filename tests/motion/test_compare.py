@@ -106,8 +106,8 @@ def test_depth_alignment_is_the_accuracy_benchmark_metric(take):
     assert res.mean_error_pct == pytest.approx(expected, rel=1e-12)
     assert res.mean_error_pct > 1.0  # the perturbation is really there
     # a pure depth offset per frame costs nothing under this rule
-    shifted = Motion(mo.rotations, mo.root_translation + np.c_[np.zeros((mo.n_frames, 2)),
-                                                                rng.normal(0, 1, mo.n_frames)], mo.fps)
+    dz = np.c_[np.zeros((mo.n_frames, 2)), rng.normal(0, 1, mo.n_frames)]
+    shifted = Motion(mo.rotations, mo.root_translation + dz, mo.fps)
     assert compare(shifted, mo, skeleton=sk, points="ends", align="depth").mean_error < 1e-9
 
 

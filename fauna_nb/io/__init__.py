@@ -20,6 +20,7 @@ from .json_format import (
     skeleton_from_dict,
     skeleton_to_dict,
 )
+from .movement_interop import from_movement, points_from_movement, to_movement
 from .opensim import mot_columns_from_dataframe, write_mot, write_trc
 from .project_file import (
     Autosaver,
@@ -38,12 +39,14 @@ __all__ = [
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",
+    "from_movement",
     "load_motion",
     "load_project_file",
     "load_skeleton",
     "mot_columns_from_dataframe",
     "motion_from_dict",
     "motion_to_dict",
+    "points_from_movement",
     "project_to_dlc",
     "read_bvh",
     "read_bvh_skeleton",
@@ -55,6 +58,7 @@ __all__ = [
     "save_skeleton",
     "skeleton_from_dict",
     "skeleton_to_dict",
+    "to_movement",
     "world_rest_orientations",
     "write_bvh",
     "write_dlc",

@@ -1,5 +1,6 @@
 """File formats: BVH, fauna_nb JSON, DeepLabCut keypoints, OpenSim TRC/MOT,
-CSV/Parquet motion tables and the project-file container."""
+C3D marker trajectories, movement datasets, CSV/Parquet motion tables and the
+project-file container."""
 
 from .bvh import (
     CMU_SCALE,
@@ -9,6 +10,7 @@ from .bvh import (
     world_rest_orientations,
     write_bvh,
 )
+from .c3d import C3DError, read_c3d
 from .dlc import DLCTracks, project_to_dlc, read_dlc, write_dlc
 from .json_format import (
     load_motion,
@@ -35,6 +37,7 @@ from .tables import read_table, write_table
 __all__ = [
     "CMU_SCALE",
     "Autosaver",
+    "C3DError",
     "DLCTracks",
     "ProjectFileError",
     "ProjectFileVersionError",
@@ -50,6 +53,7 @@ __all__ = [
     "project_to_dlc",
     "read_bvh",
     "read_bvh_skeleton",
+    "read_c3d",
     "read_dlc",
     "read_table",
     "rebase_motion",

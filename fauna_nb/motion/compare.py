@@ -87,7 +87,9 @@ def point_series(data, skeleton=None, *, points: str = "joints") -> PointSeries:
     data : PointSeries, Motion, DataFrame, or (names, positions) pair
         * a :class:`fauna_nb.model.Motion` with ``skeleton``: joint centres
           (``points="joints"``), segment ends (``"ends"``: every joint and
-          each leaf segment's distal end, named ``<segment>_end``) or the
+          the distal end of each leaf segment of non-zero length, named
+          ``<segment>_end``; a BVH end site is already a zero-length leaf
+          whose joint is the end site) or the
           skeleton's landmarks (``"landmarks"``);
         * a motion DataFrame (``(name, "position", x/y/z)`` columns, as
           :func:`~fauna_nb.motion.motion_to_dataframe` and
@@ -127,7 +129,8 @@ def _from_motion(skeleton, motion, points: str) -> PointSeries:
         return PointSeries(skeleton.names, joint_positions(skeleton, motion), motion.fps)
     if points == "ends":
         start, end = segment_endpoints(skeleton, motion)
-        leaves = [i for i, s in enumerate(skeleton.names) if not skeleton.children(s)]
+        leaves = [i for i, s in enumerate(skeleton.names)
+                  if not skeleton.children(s) and skeleton.lengths[i] > 0]
         names = list(skeleton.names) + [f"{skeleton.names[i]}_end" for i in leaves]
         pos = np.concatenate([start, end[:, leaves]], axis=1)
         return PointSeries(names, pos, motion.fps)

@@ -96,7 +96,7 @@ def test_depth_alignment_is_the_accuracy_benchmark_metric(take):
     est = Motion(rots, trans, mo.fps)
     start_t, end_t = fauna_nb.model.segment_endpoints(sk, mo)
     start_e, end_e = fauna_nb.model.segment_endpoints(sk, est)
-    leaves = [i for i, s in enumerate(sk.names) if not sk.children(s)]
+    leaves = [i for i, s in enumerate(sk.names) if not sk.children(s) and sk.lengths[i] > 0]
     truth = np.concatenate([start_t, end_t[:, leaves]], axis=1)
     guess = np.concatenate([start_e, end_e[:, leaves]], axis=1)
     guess[..., 2] += (truth[..., 2].mean(axis=1) - guess[..., 2].mean(axis=1))[:, None]

@@ -1,0 +1,98 @@
+"""Real-browser test: clicking a motion curve picks its frame, in JupyterLab, Notebook 7
+and Voila.
+
+A small notebook shows a :class:`fauna_nb.widgets.curves.MotionCurves` of 24 samples
+(frames 100-123) and a label that the click callback writes; Chromium clicks the 8th
+sample's marker and the label must read ``picked: 107``, which only happens when the
+click went through bqplot's front end to the kernel and back.
+"""
+
+from __future__ import annotations
+
+import re
+
+import nbformat
+import pytest
+from browser_harness import browser_available, chromium_page, jupyter_server, widget_errors
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(600)]
+
+_why_not = browser_available()
+if _why_not:
+    pytestmark.append(pytest.mark.skip(reason=_why_not))
+
+SENTINEL = "CURVES READY"
+CODE = f"""
+import ipywidgets as W
+import numpy as np
+from fauna_nb.widgets.curves import MotionCurves
+
+picked = W.HTML("picked: none")
+picked.add_class("fauna-picked")
+curves = MotionCurves(on_frame=lambda f: setattr(picked, "value", f"picked: {{f}}"))
+t = np.arange(24) / 24.0
+curves.set_curves(t, {{"knee flexion": 30 + 40 * np.sin(6 * t)}}, frames=np.arange(100, 124))
+curves.set_frame(100)
+display(W.VBox([curves, picked]))
+print("{SENTINEL}")
+"""
+
+
+@pytest.fixture
+def served(tmp_path):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(CODE)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, tmp_path / "curves.ipynb")
+    return tmp_path
+
+
+def _run_all(page) -> None:
+    page.wait_for_selector(".jp-Notebook", timeout=60_000)
+    page.wait_for_function(
+        "() => /Idle/.test(document.querySelector('#jp-main-statusbar')?.textContent || '')"
+        " || (!document.querySelector('#jp-main-statusbar') && document.querySelector("
+        '\'.jp-Notebook-ExecutionIndicator[data-status="idle"], '
+        '.jp-NotebookKernelStatus-idle, [data-status="idle"]\'))',
+        timeout=90_000,
+    )
+    page.wait_for_timeout(1500)
+    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click()
+    item = page.locator(".lm-Menu-item:visible", has_text=re.compile(r"Run All Cells"))
+    item.first.wait_for(timeout=10_000)
+    item.first.click()
+
+
+def _click_and_check(page, kind: str) -> None:
+    where = ".jp-OutputArea-output" if kind != "voila" else "body"
+    page.wait_for_function(
+        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
+        arg=[where, SENTINEL], timeout=180_000,
+    )
+    dots = page.locator(".fauna-curves .dot")
+    dots.nth(23).wait_for(timeout=60_000)
+    assert dots.count() == 24
+    assert not widget_errors(page), widget_errors(page)
+    dots.nth(7).scroll_into_view_if_needed()
+    dots.nth(7).click(force=True)
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.fauna-picked')].some("
+        "e => e.textContent.includes('picked: 107'))",
+        timeout=20_000,
+    )
+
+
+@pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
+def test_click_on_a_curve_picks_the_frame(served, kind):
+    opts = {"notebook": "curves.ipynb", "timeout": 90} if kind == "voila" else {}
+    with jupyter_server(kind, served, **opts) as server, chromium_page() as page:
+        try:
+            page.goto(server.url("curves.ipynb"), timeout=180_000)
+            if kind != "voila":
+                _run_all(page)
+            _click_and_check(page, kind)
+        except Exception:
+            print(server.log())
+            print("\n".join(page.console_messages[-40:]))
+            raise

@@ -2,9 +2,10 @@
 
 bqplot draws in the browser (SVG), so moving the frame marker sends one small
 trait change instead of a new image: while the studio plays, the marker
-follows every frame. (ipympl would re-render and send a PNG per frame; in the
-benchmark ``benchmarks/bench_widgets.py`` a cursor move costs
-~0.1 ms of Python with bqplot against tens of milliseconds with an Agg redraw.)
+follows every frame. (ipympl would re-render and send a PNG per frame:
+``benchmarks/bench_curves.py`` measures a marker move at 0.1-0.3 ms of Python
+and ~120 bytes with bqplot, against ~150 ms and ~41 kB for an Agg redraw and
+PNG of the same figure, both in the same run.)
 bqplot renders in JupyterLab, Notebook 7 and Voila from its pip package.
 
 A click on a curve goes to that frame: every sample is also a wide, nearly

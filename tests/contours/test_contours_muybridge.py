@@ -60,7 +60,7 @@ def trunk_contours(mask):
 
 @pytest.fixture(scope="module")
 def clip():
-    video_mod = pytest.importorskip("fauna_nb.video")
+    from fauna_nb import video as video_mod
     video = video_mod.open_video(race_horse_path())
     yield video
     video.close()

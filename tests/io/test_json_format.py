@@ -146,7 +146,7 @@ def test_limits_round_trip():
 
 
 def test_real_joint_limits_if_serialisable():
-    limits = pytest.importorskip("fauna_nb.model.limits")
+    from fauna_nb.model import limits
     cls = limits.JointLimits
     if not (hasattr(cls, "to_dict") and hasattr(cls, "from_dict")):
         pytest.skip("JointLimits has no to_dict/from_dict yet")

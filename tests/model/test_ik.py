@@ -145,7 +145,7 @@ def test_supersegment_mode_reaches_prorated_targets():
 
 @pytest.mark.parametrize("name", ["LF", "RH", "cervical"])
 def test_horse_chains_reach_within_a_millimetre(name):
-    presets = pytest.importorskip("fauna_nb.model.presets.horse")
+    from fauna_nb.model.presets import horse as presets
     sk = with_limits(presets.horse(), default_horse_limits())
     table = LimitTable.from_skeleton(sk)
     leg = auto_supersegments(sk)[name]
@@ -193,7 +193,7 @@ def test_bad_input(kwargs, exc):
 
 
 def test_supersegment_mode_with_limits_on_the_horse_neck():
-    presets = pytest.importorskip("fauna_nb.model.presets.horse")
+    from fauna_nb.model.presets import horse as presets
     sk = with_limits(presets.horse(), default_horse_limits())
     table = LimitTable.from_skeleton(sk)
     neck = auto_supersegments(sk)["cervical"]

@@ -35,7 +35,7 @@ def _square_cone(half=0.5, twist=(-0.3, 0.4)):
 
 
 def _horse():
-    presets = pytest.importorskip("fauna_nb.model.presets.horse")
+    from fauna_nb.model.presets import horse as presets
     return presets.horse()
 
 
@@ -362,8 +362,8 @@ def test_default_human_limits_use_cmu_names():
 
 
 def test_bundled_cmu_walk_lies_inside_default_human_limits():
-    bvh = pytest.importorskip("fauna_nb.io.bvh")
     from fauna_nb.data import cmu_walk_path
+    from fauna_nb.io import bvh
 
     skeleton, motion = bvh.read_bvh(cmu_walk_path())
     table = LimitTable.from_skeleton(with_limits(skeleton, default_human_limits(), strict=False))

@@ -385,7 +385,7 @@ def test_presets_human_stays_callable_after_importing_the_submodule():
 
 
 def test_json_round_trip_keeps_the_horse_exact():
-    json_format = pytest.importorskip("fauna_nb.io.json_format")
+    from fauna_nb.io import json_format
     for sk in (horse(), horse(conformation="percheron")):
         d = json.loads(json.dumps(json_format.skeleton_to_dict(sk)))
         back = json_format.skeleton_from_dict(d)

@@ -42,7 +42,7 @@ def _tree(rest=(0.0, 0.0, 0.0)):
 
 
 def _horse():
-    presets = pytest.importorskip("fauna_nb.model.presets.horse")
+    from fauna_nb.model.presets import horse as presets
     return presets.horse()
 
 

@@ -131,8 +131,8 @@ def test_zeni_on_synthetic_walk():
 
 
 def _cmu_clip():
-    bvh = pytest.importorskip("fauna_nb.io.bvh")
     from fauna_nb.data import cmu_walk_path
+    from fauna_nb.io import bvh
     from fauna_nb.model import joint_positions
 
     sk, motion = bvh.read_bvh(cmu_walk_path(), scale=bvh.CMU_SCALE)

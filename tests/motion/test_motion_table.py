@@ -119,7 +119,7 @@ def test_validation(leg, motion):
 
 
 def test_horse_preset_columns():
-    presets = pytest.importorskip("fauna_nb.model.presets")
+    from fauna_nb.model import presets
     horse = presets.horse()
     m = Motion.rest(horse, 3, fps=60)
     df = motion_to_dataframe(horse, m)

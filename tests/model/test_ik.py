@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -145,7 +147,7 @@ def test_supersegment_mode_reaches_prorated_targets():
 
 @pytest.mark.parametrize("name", ["LF", "RH", "cervical"])
 def test_horse_chains_reach_within_a_millimetre(name):
-    from fauna_nb.model.presets import horse as presets
+    presets = importlib.import_module("fauna_nb.model.presets.horse")
     sk = with_limits(presets.horse(), default_horse_limits())
     table = LimitTable.from_skeleton(sk)
     leg = auto_supersegments(sk)[name]
@@ -193,7 +195,7 @@ def test_bad_input(kwargs, exc):
 
 
 def test_supersegment_mode_with_limits_on_the_horse_neck():
-    from fauna_nb.model.presets import horse as presets
+    presets = importlib.import_module("fauna_nb.model.presets.horse")
     sk = with_limits(presets.horse(), default_horse_limits())
     table = LimitTable.from_skeleton(sk)
     neck = auto_supersegments(sk)["cervical"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 import re
 from importlib import resources
@@ -35,7 +36,7 @@ def _square_cone(half=0.5, twist=(-0.3, 0.4)):
 
 
 def _horse():
-    from fauna_nb.model.presets import horse as presets
+    presets = importlib.import_module("fauna_nb.model.presets.horse")
     return presets.horse()
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -42,7 +44,7 @@ def _tree(rest=(0.0, 0.0, 0.0)):
 
 
 def _horse():
-    from fauna_nb.model.presets import horse as presets
+    presets = importlib.import_module("fauna_nb.model.presets.horse")
     return presets.horse()
 
 

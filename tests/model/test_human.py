@@ -65,6 +65,20 @@ def test_same_hierarchy_as_cmu(person, cmu):
     np.testing.assert_allclose(person.lengths, f * sk.lengths, rtol=1e-14)
 
 
+def test_cmu_table_matches_the_bundled_file(person):
+    """The preset's table (model layer, no file read) is what the BVH reader gives."""
+    import json
+
+    from fauna_nb.io.bvh import read_bvh_skeleton
+
+    base = read_bvh_skeleton(cmu_walk_path())
+    ours = dict(person.metadata["bvh"])
+    theirs = dict(base.metadata["bvh"])
+    assert ours.pop("unit_scale") > 0 and theirs.pop("unit_scale") == 1.0
+    assert json.loads(json.dumps(ours)) == json.loads(json.dumps(theirs))
+    assert person.euler_sequence == base.euler_sequence
+
+
 def test_height_scaling():
     a, b = human(1.75), human(1.4)
     np.testing.assert_allclose(b.lengths, a.lengths * 1.4 / 1.75, rtol=1e-12)

@@ -6,7 +6,8 @@ conversions (root ``Hips``; ``LHipJoint``, ``LeftUpLeg``, ``LeftLeg``,
 ``Neck1``, ``Head``; ``LeftShoulder``, ``LeftArm``, ``LeftForeArm``,
 ``LeftHand``, ``LeftFingerBase``, ``LFingers``, ``LThumb`` and the right-side
 mirror) plus its seven end sites (``LeftToeBase_end``, ``Head_end`` ...), from
-the rest offsets of the bundled file ``cmu_01_01_walk.bvh`` scaled to a
+the rest offsets of the bundled file ``cmu_01_01_walk.bvh`` (kept as a table
+in ``_cmu_hierarchy.py``, so the model layer reads no file) scaled to a
 standing height. Its segment frames and names are exactly those that
 :func:`fauna_nb.io.bvh.read_bvh` gives for CMU files, so a motion read from any
 CMU BVH file applies to it without retargeting::
@@ -71,10 +72,19 @@ for _side, _s in (("Left", "L"), ("Right", "R")):
 
 
 def _cmu_skeleton() -> Skeleton:
-    from fauna_nb.data import cmu_walk_path
-    from fauna_nb.io.bvh import read_bvh_skeleton
+    """The CMU rest hierarchy in file units (the table of ``_cmu_hierarchy``)."""
+    from . import _cmu_hierarchy as cmu
 
-    return read_bvh_skeleton(cmu_walk_path(), name="human")
+    segments = tuple(
+        Segment(name=name, parent=parent, rest_translation=t, rest_rotation=r, length=length)
+        for name, parent, t, r, length in cmu.SEGMENTS
+    )
+    return Skeleton(
+        segments,
+        name="human",
+        euler_sequence=cmu.EULER_SEQUENCE,
+        metadata={"bvh": copy.deepcopy(cmu.BVH_LAYOUT)},
+    )
 
 
 def _rest_world(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:

@@ -1,5 +1,6 @@
 """File formats: BVH, fauna_nb JSON, DeepLabCut keypoints, OpenSim TRC/MOT,
-CSV/Parquet motion tables and the project-file container."""
+C3D marker trajectories, movement datasets, CSV/Parquet motion tables and the
+project-file container."""
 
 from .bvh import (
     CMU_SCALE,
@@ -9,6 +10,7 @@ from .bvh import (
     world_rest_orientations,
     write_bvh,
 )
+from .c3d import C3DError, read_c3d
 from .dlc import DLCTracks, project_to_dlc, read_dlc, write_dlc
 from .json_format import (
     load_motion,
@@ -20,6 +22,7 @@ from .json_format import (
     skeleton_from_dict,
     skeleton_to_dict,
 )
+from .movement_interop import from_movement, points_from_movement, to_movement
 from .opensim import mot_columns_from_dataframe, write_mot, write_trc
 from .project_file import (
     Autosaver,
@@ -34,19 +37,23 @@ from .tables import read_table, write_table
 __all__ = [
     "CMU_SCALE",
     "Autosaver",
+    "C3DError",
     "DLCTracks",
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",
+    "from_movement",
     "load_motion",
     "load_project_file",
     "load_skeleton",
     "mot_columns_from_dataframe",
     "motion_from_dict",
     "motion_to_dict",
+    "points_from_movement",
     "project_to_dlc",
     "read_bvh",
     "read_bvh_skeleton",
+    "read_c3d",
     "read_dlc",
     "read_table",
     "rebase_motion",
@@ -55,6 +62,7 @@ __all__ = [
     "save_skeleton",
     "skeleton_from_dict",
     "skeleton_to_dict",
+    "to_movement",
     "world_rest_orientations",
     "write_bvh",
     "write_dlc",

@@ -116,6 +116,7 @@ from fauna_nb.model.validation import check_motion
 from .json_format import _atomic_write_text
 
 __all__ = [
+    "BVHError",
     "CMU_SCALE",
     "read_bvh",
     "read_bvh_skeleton",
@@ -141,6 +142,10 @@ _METADATA_VERSION = 1
 
 
 # ---------------------------------------------------------------------------- parsing
+class BVHError(ValueError):
+    """A BVH file is malformed: the message names the file, the line and what was expected."""
+
+
 @dataclass
 class _Joint:
     name: str
@@ -166,18 +171,18 @@ class _Tokens:
         self.end_line = end_line
         self.motion_found = motion_found
 
-    def eof_error(self, what: str, open_joint: _Joint | None) -> ValueError:
+    def eof_error(self, what: str, open_joint: _Joint | None) -> BVHError:
         where = (
             f" inside joint {open_joint.name!r} opened at line {open_joint.line}"
             if open_joint
             else ""
         )
         if self.motion_found:
-            return ValueError(
+            return BVHError(
                 f"BVH line {self.end_line}: MOTION reached while expecting {what}{where}: "
                 "mismatched braces (a '}' is missing) or an incomplete joint"
             )
-        return ValueError(
+        return BVHError(
             f"BVH file truncated: end of file after line {self.end_line} while expecting "
             f"{what}{where}"
         )
@@ -197,9 +202,9 @@ def _number(tok: str, line: int, what: str) -> float:
     try:
         v = float(tok)
     except ValueError:
-        raise ValueError(f"BVH line {line}: {what} must be a number, got {tok!r}") from None
+        raise BVHError(f"BVH line {line}: {what} must be a number, got {tok!r}") from None
     if not np.isfinite(v):
-        raise ValueError(f"BVH line {line}: {what} must be finite, got {tok!r}")
+        raise BVHError(f"BVH line {line}: {what} must be finite, got {tok!r}")
     return v
 
 
@@ -220,12 +225,12 @@ def _parse_joint(
             break
         name_tokens.append(tok)
     if not name_tokens:
-        raise ValueError(f"BVH line {kw_line}: {keyword} without a joint name")
+        raise BVHError(f"BVH line {kw_line}: {keyword} without a joint name")
     name = " ".join(name_tokens)
     tokens.pos += len(name_tokens)
     tok, line, _ = tokens.next(f"'{{' after {keyword} {name}", parent_joint)
     if tok != "{":
-        raise ValueError(f"BVH line {line}: expected '{{' after {keyword} {name!r}, got {tok!r}")
+        raise BVHError(f"BVH line {line}: expected '{{' after {keyword} {name!r}, got {tok!r}")
     joint = _Joint(name=name, parent=parent, line=kw_line)
     index = len(joints)
     joints.append(joint)
@@ -233,7 +238,7 @@ def _parse_joint(
         joints[parent].children.append(index)
     tok, line, _ = tokens.next(f"OFFSET of joint {name}", joint)
     if tok.upper() != "OFFSET":
-        raise ValueError(f"BVH line {line}: expected OFFSET in joint {name!r}, got {tok!r}")
+        raise BVHError(f"BVH line {line}: expected OFFSET in joint {name!r}, got {tok!r}")
     joint.offset = np.array(
         [
             _number(tokens.next("OFFSET values", joint)[0], line, f"OFFSET of {name!r}")
@@ -242,36 +247,36 @@ def _parse_joint(
     )
     tok, line, _ = tokens.next(f"CHANNELS of joint {name}", joint)
     if tok.upper() != "CHANNELS":
-        raise ValueError(f"BVH line {line}: expected CHANNELS in joint {name!r}, got {tok!r}")
+        raise BVHError(f"BVH line {line}: expected CHANNELS in joint {name!r}, got {tok!r}")
     n_tok, n_line, _ = tokens.next("number of channels", joint)
     try:
         n = int(n_tok)
     except ValueError:
-        raise ValueError(
+        raise BVHError(
             f"BVH line {n_line}: CHANNELS of {name!r} must start with an integer count, "
             f"got {n_tok!r}"
         ) from None
     if not 0 <= n <= 6:
-        raise ValueError(f"BVH line {n_line}: joint {name!r} declares {n} channels (0..6 allowed)")
+        raise BVHError(f"BVH line {n_line}: joint {name!r} declares {n} channels (0..6 allowed)")
     for _ in range(n):
         c_tok, c_line, _ = tokens.next(f"channel names of {name}", joint)
         canon = _CHANNEL_NAMES.get(c_tok.lower())
         if canon is None:
             if c_line != n_line:
-                raise ValueError(
+                raise BVHError(
                     f"BVH line {n_line}: joint {name!r} declares {n} channels but lists fewer "
                     f"(next token {c_tok!r} at line {c_line})"
                 )
-            raise ValueError(
+            raise BVHError(
                 f"BVH line {c_line}: unknown channel name {c_tok!r} in joint {name!r}; expected "
                 "one of Xposition Yposition Zposition Xrotation Yrotation Zrotation"
             )
         if canon in joint.channels:
-            raise ValueError(f"BVH line {c_line}: channel {canon} repeated in joint {name!r}")
+            raise BVHError(f"BVH line {c_line}: channel {canon} repeated in joint {name!r}")
         joint.channels.append(canon)
     nxt = tokens.peek()
     if nxt is not None and nxt[1] == n_line and _CHANNEL_NAMES.get(nxt[0].lower()):
-        raise ValueError(f"BVH line {n_line}: joint {name!r} declares {n} channels but lists more")
+        raise BVHError(f"BVH line {n_line}: joint {name!r} declares {n} channels but lists more")
     while True:
         tok, line, rest = tokens.next("JOINT, End Site or '}'", joint)
         if tok == "}":
@@ -281,14 +286,14 @@ def _parse_joint(
         elif tok.upper() == "END":
             site, s_line, _ = tokens.next("'Site' after 'End'", joint)
             if site.upper() != "SITE":
-                raise ValueError(f"BVH line {s_line}: expected 'End Site', got 'End {site}'")
+                raise BVHError(f"BVH line {s_line}: expected 'End Site', got 'End {site}'")
             end = _Joint(name=f"End Site of {name}", parent=index, line=line, end_site=True)
             b, b_line, _ = tokens.next("'{' after End Site", end)
             if b != "{":
-                raise ValueError(f"BVH line {b_line}: expected '{{' after End Site, got {b!r}")
+                raise BVHError(f"BVH line {b_line}: expected '{{' after End Site, got {b!r}")
             o, o_line, _ = tokens.next("OFFSET of End Site", end)
             if o.upper() != "OFFSET":
-                raise ValueError(f"BVH line {o_line}: expected OFFSET in End Site, got {o!r}")
+                raise BVHError(f"BVH line {o_line}: expected OFFSET in End Site, got {o!r}")
             end.offset = np.array(
                 [
                     _number(tokens.next("OFFSET values", end)[0], o_line, "End Site OFFSET")
@@ -297,11 +302,11 @@ def _parse_joint(
             )
             c, c_line, _ = tokens.next("'}' closing End Site", end)
             if c != "}":
-                raise ValueError(f"BVH line {c_line}: expected '}}' closing End Site, got {c!r}")
+                raise BVHError(f"BVH line {c_line}: expected '}}' closing End Site, got {c!r}")
             joint.children.append(len(joints))
             joints.append(end)
         else:
-            raise ValueError(
+            raise BVHError(
                 f"BVH line {line}: expected JOINT, End Site or '}}' in joint {name!r}, got {tok!r}"
             )
 
@@ -321,7 +326,7 @@ def _parse_hierarchy(lines: list[str]) -> tuple[list[_Joint], int | None]:
     numbered = [(k + 1, t) for k, t in enumerate(header) if t.strip()]
     if not numbered or numbered[0][1].split()[0].upper() != "HIERARCHY":
         where = numbered[0][0] if numbered else 1
-        raise ValueError(f"BVH line {where}: file must start with HIERARCHY")
+        raise BVHError(f"BVH line {where}: file must start with HIERARCHY")
     end_line = numbered[-1][0] if numbered else 1
     tokens = _Tokens(numbered, end_line=end_line, motion_found=motion_idx is not None)
     if motion_idx is not None:
@@ -330,18 +335,18 @@ def _parse_hierarchy(lines: list[str]) -> tuple[list[_Joint], int | None]:
     joints: list[_Joint] = []
     tok = tokens.next("ROOT", None)
     if tok[0].upper() != "ROOT":
-        raise ValueError(f"BVH line {tok[1]}: expected ROOT after HIERARCHY, got {tok[0]!r}")
+        raise BVHError(f"BVH line {tok[1]}: expected ROOT after HIERARCHY, got {tok[0]!r}")
     _parse_joint(tokens, joints, -1, "ROOT", tok[1], tok[2], None)
     extra = tokens.peek()
     if extra is not None:
         tok, line, _ = extra
         if tok == "}":
-            raise ValueError(
+            raise BVHError(
                 f"BVH line {line}: unexpected '}}' after the root joint closed (mismatched braces)"
             )
         if tok.upper() == "ROOT":
-            raise ValueError(f"BVH line {line}: several ROOT joints are not supported")
-        raise ValueError(f"BVH line {line}: unexpected {tok!r} after the hierarchy")
+            raise BVHError(f"BVH line {line}: several ROOT joints are not supported")
+        raise BVHError(f"BVH line {line}: unexpected {tok!r} after the hierarchy")
     return joints, motion_idx
 
 
@@ -351,7 +356,7 @@ def _name_end_sites(joints: list[_Joint]) -> None:
     for j in joints:
         if not j.end_site:
             if j.name in seen_real:
-                raise ValueError(f"BVH line {j.line}: joint name {j.name!r} used twice")
+                raise BVHError(f"BVH line {j.line}: joint name {j.name!r} used twice")
             seen_real.add(j.name)
     for j in joints:
         if j.end_site:
@@ -371,12 +376,12 @@ def _parse_motion_header(lines: list[str], motion_idx: int) -> tuple[int, float,
         while k < len(lines) and not lines[k].strip():
             k += 1
         if k >= len(lines):
-            raise ValueError(
+            raise BVHError(
                 f"BVH file truncated: '{key}:' line missing after MOTION (line {motion_idx + 1})"
             )
         m = re.fullmatch(rf"\s*{key}\s*:\s*(\S*)\s*", lines[k], flags=re.IGNORECASE)
         if m is None:
-            raise ValueError(
+            raise BVHError(
                 f"BVH line {k + 1}: expected '{key}: <value>', got {lines[k].strip()!r}"
             )
         info.append((m.group(1), k + 1))
@@ -385,19 +390,19 @@ def _parse_motion_header(lines: list[str], motion_idx: int) -> tuple[int, float,
     try:
         n_frames = int(frames_s)
     except ValueError:
-        raise ValueError(
+        raise BVHError(
             f"BVH line {frames_line}: Frames must be an integer, got {frames_s!r}"
         ) from None
     if n_frames < 0:
-        raise ValueError(f"BVH line {frames_line}: Frames must be >= 0, got {n_frames}")
+        raise BVHError(f"BVH line {frames_line}: Frames must be >= 0, got {n_frames}")
     try:
         frame_time = float(ft_s)
     except ValueError:
-        raise ValueError(
+        raise BVHError(
             f"BVH line {ft_line}: bad Frame Time {ft_s!r} (expected seconds)"
         ) from None
     if not (np.isfinite(frame_time) and frame_time > 0):
-        raise ValueError(f"BVH line {ft_line}: Frame Time must be a positive number, got {ft_s!r}")
+        raise BVHError(f"BVH line {ft_line}: Frame Time must be a positive number, got {ft_s!r}")
     return n_frames, frame_time, k
 
 
@@ -419,19 +424,19 @@ def _parse_data(lines: list[str], start: int, n_frames: int, n_channels: int) ->
     filled = np.flatnonzero(counts)
     if len(filled) < n_frames:
         last = start + filled[-1] + 1 if len(filled) else start
-        raise ValueError(
+        raise BVHError(
             f"BVH file truncated: Frames says {n_frames} but only {len(filled)} data lines follow "
             f"(last at line {last})"
         )
     if len(filled) > n_frames:
-        raise ValueError(
+        raise BVHError(
             f"BVH line {start + filled[n_frames] + 1}: more data lines than the {n_frames} "
             "frames declared"
         )
     wrong = filled[counts[filled] != n_channels]
     if len(wrong):
         k = wrong[0]
-        raise ValueError(
+        raise BVHError(
             f"BVH line {start + k + 1}: expected {n_channels} channel values, got {counts[k]}"
         )
     if n_frames == 0:
@@ -448,15 +453,15 @@ def _parse_data(lines: list[str], start: int, n_frames: int, n_channels: int) ->
                 try:
                     float(tok)
                 except ValueError:
-                    raise ValueError(
+                    raise BVHError(
                         f"BVH line {start + k + 1}: non-numeric value {tok!r}"
                     ) from None
-        raise ValueError(f"BVH lines {start + 1}-{len(lines)}: could not read the frame values")
+        raise BVHError(f"BVH lines {start + 1}-{len(lines)}: could not read the frame values")
     data = data.reshape(n_frames, n_channels)
     bad = ~np.isfinite(data)
     if bad.any():
         f, c = np.argwhere(bad)[0]
-        raise ValueError(f"BVH line {start + filled[f] + 1}: non-finite value in channel {c + 1}")
+        raise BVHError(f"BVH line {start + filled[f] + 1}: non-finite value in channel {c + 1}")
     return data
 
 
@@ -469,13 +474,19 @@ def _read_text(path) -> str:
 
 
 # ---------------------------------------------------------------------------- frames
-def _alignments(joints: list[_Joint]) -> tuple[np.ndarray, np.ndarray]:
-    """Alignment rotations ``(n, 3, 3)`` and segment lengths ``(n,)`` (file units)."""
+def _alignments(joints: list[_Joint], offsets=None) -> tuple[np.ndarray, np.ndarray]:
+    """Alignment rotations ``(n, 3, 3)`` and segment lengths ``(n,)`` (file units).
+
+    ``offsets`` are the joints' effective offsets (constant position channels
+    in place of the OFFSET); default the OFFSETs.
+    """
     n = len(joints)
+    if offsets is None:
+        offsets = [j.offset for j in joints]
     A = np.empty((n, 3, 3))
     lengths = np.zeros(n)
     for i, j in enumerate(joints):
-        nonzero = [c for c in j.children if np.any(joints[c].offset != 0.0)]
+        nonzero = [c for c in j.children if np.any(offsets[c] != 0.0)]
         main = None
         if j.parent < 0:
             main = nonzero[0] if len(nonzero) == 1 else None
@@ -484,7 +495,7 @@ def _alignments(joints: list[_Joint]) -> tuple[np.ndarray, np.ndarray]:
         if main is None:
             A[i] = _UP_FRAME if j.parent < 0 else A[j.parent]
             continue
-        d = joints[main].offset
+        d = offsets[main]
         lengths[i] = float(np.linalg.norm(d))
         A[i] = _frame_from_direction(d / lengths[i])
     return A, lengths
@@ -510,50 +521,136 @@ def _rotation_from_channels(order: str, values_deg: np.ndarray) -> np.ndarray:
     return R
 
 
+def _channel_columns(joints: list[_Joint]) -> list[dict[str, int]]:
+    cols, col = [], 0
+    for j in joints:
+        cols.append({c: col + k for k, c in enumerate(j.channels)})
+        col += len(j.channels)
+    return cols
+
+
+def _position_values(joints, data, cols) -> dict[int, np.ndarray]:
+    """``{joint index: (n_frames, 3)}`` position-channel values, absent axes 0 (file units)."""
+    out = {}
+    for i, j in enumerate(joints):
+        pos = [c for c in j.channels if c.endswith("position")]
+        if pos:
+            P = np.zeros((data.shape[0], 3))
+            for c in pos:
+                P[:, _AXIS_INDEX[c[0]]] = data[:, cols[i][c]]
+            out[i] = P
+    return out
+
+
+def _constant_tolerance(joints, pos_vals) -> float:
+    """Variation (file units) below which a position channel counts as constant.
+
+    ``1e-6`` of the size of the skeleton at rest (joint offsets, or the first
+    frame's position channels where a joint has them), at least ``1e-9``.
+    """
+    world = np.zeros((len(joints), 3))
+    for i, j in enumerate(joints):
+        local = pos_vals[i][0] if (i in pos_vals and i > 0 and len(pos_vals[i])) else j.offset
+        world[i] = local if j.parent < 0 else world[j.parent] + local
+    if len(joints) > 1:
+        world = world[1:]
+    extent = float(np.max(np.ptp(world, axis=0))) if len(world) else 0.0
+    return max(1e-6 * extent, 1e-9)
+
+
+def _root_rotation(joint: _Joint, data, cols) -> np.ndarray:
+    """BVH rotation ``(n_frames, 3, 3)`` of a joint from its rotation channels."""
+    order = "".join(c[0] for c in joint.channels if c.endswith("rotation"))
+    f = data.shape[0]
+    if not order:
+        return np.broadcast_to(np.eye(3), (f, 3, 3)).copy()
+    return _rotation_from_channels(order, data[:, [cols[c + "rotation"] for c in order]])
+
+
 def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_positions):
     validate_sequence(euler_sequence)
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be a positive number (units per file unit), got {scale!r}")
     if joint_positions not in ("error", "ignore"):
         raise ValueError(f"joint_positions must be 'error' or 'ignore', got {joint_positions!r}")
-    dropped: dict[str, list[str]] = {}
-    for i, j in enumerate(joints):
-        pos = [c for c in j.channels if c.endswith("position")]
-        if i > 0 and pos:
-            if joint_positions == "error":
-                raise ValueError(
-                    f"BVH line {j.line}: joint {j.name!r} has position channels {pos}; fauna_nb "
-                    "motions translate only the root. Pass joint_positions='ignore' to drop them "
-                    "(the joint then sits at its OFFSET)."
-                )
-            dropped[j.name] = pos
-    A, lengths = _alignments(joints)
     n = len(joints)
     n_frames = data.shape[0]
+    cols = _channel_columns(joints)
+    pos_vals = _position_values(joints, data, cols)
+    tol = _constant_tolerance(joints, pos_vals)
+
+    def varies(i: int) -> float:
+        P = pos_vals[i]
+        return float(np.max(np.abs(P - P[0]))) if len(P) else 0.0
+
+    # effective offsets: position channels replace the OFFSET (Blender, three.js)
+    eff = [j.offset.copy() for j in joints]
+    constant: dict[int, np.ndarray] = {}
+    varying = []
+    for i in pos_vals:
+        if i == 0:
+            continue
+        if varies(i) > tol:
+            varying.append(i)
+        elif n_frames:
+            eff[i] = pos_vals[i][0].copy()
+            constant[i] = eff[i]
+    root = joints[0]
+    root_varies = 0 in pos_vals and varies(0) > tol
+    carrier = None
+    dropped: dict[str, list[str]] = {}
+    if len(varying) == 1 and not root_varies:
+        c = varying[0]
+        if joints[c].parent == 0 and root.children == [c]:
+            carrier = c
+            varying = []
+    if varying:
+        if joint_positions == "error":
+            desc = ", ".join(
+                f"{joints[i].name!r} (line {joints[i].line}, varies by {varies(i):.6g})"
+                for i in varying
+            )
+            why = (
+                "the root's position channels vary too"
+                if root_varies
+                else "only a single child of a static root can carry the body's translation"
+            )
+            raise BVHError(
+                f"BVH: joints {desc} have position channels that change over time; fauna_nb "
+                f"motions translate only the root and {why}. Pass joint_positions='ignore' to "
+                "drop them (each joint then sits at its OFFSET)."
+            )
+        for i in varying:
+            dropped[joints[i].name] = [c for c in joints[i].channels if c.endswith("position")]
+    A, lengths = _alignments(joints, eff)
     rotations = np.zeros((n_frames, n, 3))
     root_t = np.zeros((n_frames, 3))
-    col = 0
+    if 0 in pos_vals:
+        root_world = pos_vals[0].copy()
+    else:
+        root_world = np.broadcast_to(root.offset, (n_frames, 3)).copy()
+    root_position = None
+    if carrier is not None and n_frames:
+        root_position = root_world[0].copy()
+        d = pos_vals[carrier] - joints[carrier].offset
+        R0 = _root_rotation(root, data, cols[0])
+        root_world = root_position + np.einsum("fij,fj->fi", R0, d)
+    if n_frames:
+        root_t = scale * (root_world - root.offset)
     segments = []
     meta_joints = {}
     for i, j in enumerate(joints):
-        cols = {c: col + k for k, c in enumerate(j.channels)}
-        col += len(j.channels)
         Ap = np.eye(3) if j.parent < 0 else A[j.parent]
         rest_R = Ap.T @ A[i]
         rest_rot = euler_from_matrix(rest_R, euler_sequence)
-        rest_t = scale * (Ap.T @ j.offset)
+        rest_t = scale * (Ap.T @ eff[i])
         rot_order = "".join(c[0] for c in j.channels if c.endswith("rotation"))
         if rot_order and n_frames:
-            vals = data[:, [cols[c + "rotation"] for c in rot_order]]
+            vals = data[:, [cols[i][c + "rotation"] for c in rot_order]]
             R = _rotation_from_channels(rot_order, vals)
             Q = A[i].T @ R @ A[i]
             ang = euler_from_matrix(Q, euler_sequence)
             rotations[:, i] = np.unwrap(ang, axis=0)
-        if i == 0:
-            for ax, k in _AXIS_INDEX.items():
-                c = ax + "position"
-                if c in cols:
-                    root_t[:, k] = scale * data[:, cols[c]]
         parent_name = None if j.parent < 0 else joints[j.parent].name
         segments.append(
             Segment(
@@ -564,13 +661,15 @@ def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_posit
                 length=scale * lengths[i],
             )
         )
-        kept = [c for c in j.channels if not (i > 0 and c.endswith("position"))]
+        kept = [c for c in j.channels if not (j.name in dropped and c.endswith("position"))]
         meta_joints[j.name] = {
             "channels": kept,
             "offset": [float(v) for v in j.offset],
             "alignment": A[i].tolist(),
             "end_site": bool(j.end_site),
         }
+        if i in constant:
+            meta_joints[j.name]["position"] = [float(v) for v in constant[i]]
     meta = {
         "version": _METADATA_VERSION,
         "unit_scale": float(scale),
@@ -579,6 +678,13 @@ def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_posit
     }
     if dropped:
         meta["dropped_position_channels"] = dropped
+    if carrier is not None:
+        meta["translation_joint"] = joints[carrier].name
+        if root_position is not None:
+            meta["root_position"] = [float(v) for v in root_position]
+    for arr in (rotations, root_t):
+        if not np.all(np.isfinite(arr)):
+            raise BVHError("BVH: channel values overflow to non-finite joint angles or positions")
     skeleton = Skeleton(
         tuple(segments),
         name=name,
@@ -638,26 +744,63 @@ def read_bvh(
         wrong number of values in a frame line, non-numeric data, bad
         ``Frames`` or ``Frame Time``.
     """
-    lines = _split_lines(_read_text(path))
-    joints, motion_idx = _parse_hierarchy(lines)
-    if motion_idx is None:
-        last = max((k + 1 for k, t in enumerate(lines) if t.strip()), default=1)
-        raise ValueError(
-            f"BVH file truncated: no MOTION section after the hierarchy (file ends at line {last})"
+    src = Path(os.fspath(path))
+    _check_read_args(scale, euler_sequence, joint_positions)
+    with _named_errors(src):
+        lines = _split_lines(_read_text(src))
+        joints, motion_idx = _parse_hierarchy(lines)
+        if motion_idx is None:
+            last = max((k + 1 for k, t in enumerate(lines) if t.strip()), default=1)
+            raise BVHError(
+                "BVH file truncated: no MOTION section after the hierarchy (file ends at line "
+                f"{last})"
+            )
+        _name_end_sites(joints)
+        n_frames, frame_time, start = _parse_motion_header(lines, motion_idx)
+        n_channels = sum(len(j.channels) for j in joints)
+        data = _parse_data(lines, start, n_frames, n_channels)
+        return _build(
+            joints,
+            data,
+            frame_time,
+            scale=scale,
+            euler_sequence=euler_sequence,
+            name=src.stem if name is None else name,
+            joint_positions=joint_positions,
         )
-    _name_end_sites(joints)
-    n_frames, frame_time, start = _parse_motion_header(lines, motion_idx)
-    n_channels = sum(len(j.channels) for j in joints)
-    data = _parse_data(lines, start, n_frames, n_channels)
-    return _build(
-        joints,
-        data,
-        frame_time,
-        scale=scale,
-        euler_sequence=euler_sequence,
-        name=Path(os.fspath(path)).stem if name is None else name,
-        joint_positions=joint_positions,
-    )
+
+
+def _check_read_args(scale, euler_sequence, joint_positions) -> None:
+    validate_sequence(euler_sequence)
+    if isinstance(scale, bool) or not isinstance(scale, (int, float, np.floating)):
+        raise TypeError(f"scale must be a number, got {type(scale).__name__}")
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be a positive number (units per file unit), got {scale!r}")
+    if joint_positions not in ("error", "ignore"):
+        raise ValueError(f"joint_positions must be 'error' or 'ignore', got {joint_positions!r}")
+
+
+class _named_errors:
+    """Context manager turning a malformed-structure error into a BVHError naming the file."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None or exc_type in (FileNotFoundError, IsADirectoryError, PermissionError):
+            return False
+        name = self.path.name
+        if isinstance(exc, BVHError):
+            msg = str(exc)
+            if not msg.startswith(f"{name}: "):
+                raise BVHError(f"{name}: {msg}") from None
+            return False
+        if isinstance(exc, (ValueError, OverflowError, FloatingPointError, MemoryError)):
+            raise BVHError(f"{name}: not a valid BVH file ({exc})") from exc
+        return False
 
 
 def read_bvh_skeleton(
@@ -673,24 +816,36 @@ def read_bvh_skeleton(
     non-root joints are dropped (recorded in the metadata). The metadata's
     ``frame_time`` is that of the file (``nan`` if there is no MOTION part).
     """
-    lines = _split_lines(_read_text(path))
-    joints, motion_idx = _parse_hierarchy(lines)
-    _name_end_sites(joints)
-    frame_time = float("nan")
-    if motion_idx is not None:
-        frame_time = _parse_motion_header(lines, motion_idx)[1]
-    n_channels = sum(len(j.channels) for j in joints)
-    skeleton, _ = _build(
-        joints,
-        np.zeros((0, n_channels)),
-        1.0,
-        scale=scale,
-        euler_sequence=euler_sequence,
-        name=Path(os.fspath(path)).stem if name is None else name,
-        joint_positions="ignore",
-    )
-    skeleton.metadata["bvh"]["frame_time"] = frame_time
-    return skeleton
+    src = Path(os.fspath(path))
+    _check_read_args(scale, euler_sequence, "ignore")
+    with _named_errors(src):
+        lines = _split_lines(_read_text(src))
+        joints, motion_idx = _parse_hierarchy(lines)
+        if motion_idx is not None and any(
+            c.endswith("position") for j in joints[1:] for c in j.channels
+        ):
+            # position channels on joints change the rest offsets: read the frames too
+            skeleton, _ = read_bvh(
+                src, scale=scale, euler_sequence=euler_sequence, name=name,
+                joint_positions="ignore",
+            )
+            return skeleton
+        _name_end_sites(joints)
+        frame_time = float("nan")
+        if motion_idx is not None:
+            frame_time = _parse_motion_header(lines, motion_idx)[1]
+        n_channels = sum(len(j.channels) for j in joints)
+        skeleton, _ = _build(
+            joints,
+            np.zeros((0, n_channels)),
+            1.0,
+            scale=scale,
+            euler_sequence=euler_sequence,
+            name=src.stem if name is None else name,
+            joint_positions="ignore",
+        )
+        skeleton.metadata["bvh"]["frame_time"] = frame_time
+        return skeleton
 
 
 # ------------------------------------------------------------------- frames of any skeleton
@@ -807,6 +962,42 @@ def _fmt(v: float, precision: int) -> str:
     return "0" if s == "-0" else s
 
 
+def _written_positions(skeleton, motion, bvh_meta, channel_lists, offsets, A, scale,
+                       has_root_position) -> dict[int, np.ndarray]:
+    """Values ``(n_frames, 3)`` (file units) of the root's and the carrier's position channels.
+
+    The root's position channels hold its world position (they replace the
+    OFFSET). A skeleton read from a file whose whole-body translation sat on
+    the root's only child (``metadata["bvh"]["translation_joint"]``) gets it
+    back there: the root stays at its recorded position and the child's
+    channels carry ``OFFSET + R_root^T (P_root - root_position)``.
+    """
+    nf = motion.n_frames
+    world = offsets[0] + motion.root_translation / scale
+    if not has_root_position:
+        return {}
+    out = {0: world}
+    name = bvh_meta.get("translation_joint")
+    c0 = bvh_meta.get("root_position")
+    if not (isinstance(name, str) and name in skeleton.names):
+        return out
+    c = skeleton.index(name)
+    only_child = [i for i in range(1, skeleton.n_segments) if skeleton.parents[i] == 0] == [c]
+    if not (only_child and any(ch.endswith("position") for ch in channel_lists[c])):
+        return out
+    if c0 is None:
+        c0 = offsets[0]
+    c0 = np.asarray(c0, dtype=float)
+    if c0.shape != (3,) or not np.all(np.isfinite(c0)):
+        return out
+    Q = matrix_from_euler(motion.rotations[:, 0], skeleton.euler_sequence)
+    R = A[0] @ Q @ A[0].T
+    d = np.einsum("fji,fj->fi", R, world - c0)
+    out[0] = np.broadcast_to(c0, (nf, 3)).copy()
+    out[c] = offsets[c] + d
+    return out
+
+
 def write_bvh(
     path,
     skeleton: Skeleton,
@@ -894,16 +1085,25 @@ def write_bvh(
         Ap = np.eye(3) if p < 0 else A[p]
         offsets[i] = Ap @ skeleton.rest_translations[i] / scale
     same_unit = scale == bvh_meta.get("unit_scale", None)
+    # offsets: effective joint positions in the parent (position channels where constant);
+    # file_offsets: what the OFFSET lines say (the file's own OFFSET where it is recorded)
+    file_offsets = np.empty((n, 3))
     for i, seg in enumerate(skeleton.segments):
         o = offsets[i]
         tol = 1e-9 * max(1.0, float(np.linalg.norm(o)))
         meta = joints_meta.get(seg.name)
-        recorded = meta.get("offset") if isinstance(meta, dict) else None
-        if same_unit and recorded is not None and np.shape(recorded) == (3,):
-            if np.all(np.abs(np.asarray(recorded, dtype=float) - o) <= tol):
-                offsets[i] = recorded  # the file's own digits, free of round-off
+        meta = meta if isinstance(meta, dict) else {}
+        recorded = meta.get("offset")
+        position = meta.get("position") if i > 0 else None
+        target = position if position is not None else recorded
+        if same_unit and target is not None and np.shape(target) == (3,):
+            if np.all(np.abs(np.asarray(target, dtype=float) - o) <= tol):
+                offsets[i] = target  # the file's own digits, free of round-off
+                ok = recorded is not None and np.shape(recorded) == (3,)
+                file_offsets[i] = recorded if ok else offsets[i]
                 continue
         offsets[i] = np.where(np.abs(o) <= 1e-12 * max(1.0, float(np.linalg.norm(o))), 0.0, o)
+        file_offsets[i] = offsets[i]
     children = [[] for _ in range(n)]
     for i in range(1, n):
         children[parents[i]].append(i)
@@ -919,8 +1119,6 @@ def write_bvh(
             meta = None
         elif not all(c in _CHANNEL_NAMES.values() for c in meta["channels"]):
             meta = None  # not a channel list this module wrote: ignore it
-        elif i > 0 and any(c.endswith("position") for c in meta["channels"]):
-            meta = {**meta, "channels": [c for c in meta["channels"] if c.endswith("rotation")]}
         end = bool(i > 0 and not children[i] and meta is not None and meta.get("end_site"))
         is_end.append(end)
         if end:
@@ -933,6 +1131,11 @@ def write_bvh(
             continue
         channel_lists.append(_channels_for(seg, meta, channel_order, i == 0, needs_position))
 
+    positions = _written_positions(
+        skeleton, motion, bvh_meta, channel_lists, offsets, A, scale, has_root_position=any(
+            c.endswith("position") for c in channel_lists[0]
+        )
+    )
     columns = []
     for i, seg in enumerate(skeleton.segments):
         chans = channel_lists[i]
@@ -963,16 +1166,19 @@ def write_bvh(
             deg = np.rad2deg(ang[:, : len(order)])
             for k, ax in enumerate(order):
                 block[:, chans.index(ax + "rotation")] = deg[:, k]
-        if i == 0:
-            t = motion.root_translation / scale
+        value = positions.get(i)
+        if value is None and i > 0 and any(c.endswith("position") for c in chans):
+            value = np.broadcast_to(offsets[i], (nf, 3))
+        if value is not None:
             for ax, k in _AXIS_INDEX.items():
                 c = ax + "position"
                 if c in chans:
-                    block[:, chans.index(c)] = t[:, k]
-                elif np.any(t[:, k] != 0.0):
+                    block[:, chans.index(c)] = value[:, k]
+                elif np.any(np.abs(value[:, k]) > 1e-9 * max(1.0, float(np.max(np.abs(value))))):
+                    what = "root translation" if i == 0 else f"position of joint {seg.name!r}"
                     raise ValueError(
-                        f"root translation along {ax} is non-zero but the recorded root channels "
-                        f"{chans} have no {c}"
+                        f"{what} along {ax} is non-zero but the recorded channels {chans} have "
+                        f"no {c} (position channels replace the OFFSET)"
                     )
         columns.append(block)
     data = np.concatenate(columns, axis=1) + 0.0 if columns else np.zeros((nf, 0))
@@ -988,12 +1194,12 @@ def write_bvh(
         seg = skeleton.segments[i]
         kw = "ROOT" if i == 0 else "JOINT"
         out.write(f"{tab}{kw} {seg.name}\n{tab}{{\n")
-        out.write(f"{tab}\tOFFSET {vec(offsets[i])}\n")
+        out.write(f"{tab}\tOFFSET {vec(file_offsets[i])}\n")
         chans = channel_lists[i]
         out.write(f"{tab}\tCHANNELS {len(chans)}{''.join(' ' + c for c in chans)}\n")
         for c in children[i]:
             if is_end[c]:
-                out.write(f"{tab}\tEnd Site\n{tab}\t{{\n{tab}\t\tOFFSET {vec(offsets[c])}\n")
+                out.write(f"{tab}\tEnd Site\n{tab}\t{{\n{tab}\t\tOFFSET {vec(file_offsets[c])}\n")
                 out.write(f"{tab}\t}}\n")
             else:
                 write_joint(c, depth + 1)

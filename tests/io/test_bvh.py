@@ -1,20 +1,21 @@
 """Tests of BVH reading and writing (fauna_nb.io.bvh).
 
 The oracle is a deliberately plain BVH evaluator written here, independent of
-fauna_nb: ``G = G_parent @ T(offset) @ T(position channels) @ R_1 @ R_2 @ R_3``
-with the rotation channels in file order.
+fauna_nb: ``G = G_parent @ T(t) @ R_1 @ R_2 @ R_3`` with the rotation channels
+in file order and ``t`` the joint's position channels where it has any (absent
+axes 0), else its OFFSET: position channels replace the OFFSET, as Blender's
+BVH importer and three.js's BVHLoader read them.
 """
 
 from __future__ import annotations
 
-import re
 import time
 
 import numpy as np
 import pytest
 
 from fauna_nb.data import cmu_walk_path
-from fauna_nb.io.bvh import CMU_SCALE, read_bvh, read_bvh_skeleton, write_bvh
+from fauna_nb.io.bvh import CMU_SCALE, BVHError, read_bvh, read_bvh_skeleton, write_bvh
 from fauna_nb.model import Motion, Segment, Skeleton, joint_positions, segment_endpoints
 from fauna_nb.model.rotations import matrix_from_euler
 
@@ -66,9 +67,11 @@ def reference_positions(text: str) -> tuple[list[str], np.ndarray]:
             g = np.tile(np.eye(4), (nf, 1, 1)) if not stack else stack[-1][0].copy()
             local = np.tile(np.eye(4), (nf, 1, 1))
             local[:, :3, 3] = off
+            if any(c.endswith("position") for c in chans):
+                local[:, :3, 3] = 0.0  # position channels replace the OFFSET
             for k, c in enumerate(chans):
                 if c.endswith("position"):
-                    local[:, "XYZ".index(c[0]), 3] += data[:, col + k]
+                    local[:, "XYZ".index(c[0]), 3] = data[:, col + k]
             for k, c in enumerate(chans):
                 if c.endswith("rotation"):
                     m = np.tile(np.eye(4), (nf, 1, 1))
@@ -474,13 +477,26 @@ def test_malformed_files(tmp_path, make, pattern):
 
 
 def test_non_root_position_channels(tmp_path):
+    """Constant position channels replace the OFFSET; varying ones off the carrier are refused."""
     text = GOOD.replace(
         "CHANNELS 3 Zrotation Xrotation Yrotation",
         "CHANNELS 4 Yposition Zrotation Xrotation Yrotation",
     )
-    text = text.replace("7 8 9", "7 8 9 11").replace("7 8 10", "7 8 10 12")
-    p = _write(tmp_path, text)
-    with pytest.raises(ValueError, match=re.escape("line 6: joint 'Thigh' has position channels")):
+    const = text.replace("7 8 9", "7 8 9 11").replace("7 8 10", "7 8 10 12")
+    sk, mo = read_bvh(_write(tmp_path, const))  # Thigh's Yposition is 7 in every frame
+    assert sk.metadata["bvh"]["joints"]["Thigh"]["position"] == [0.0, 7.0, 0.0]
+    assert sk.metadata["bvh"]["joints"]["Thigh"]["offset"] == [0.0, -4.0, 0.0]
+    _, ref = reference_positions(const)
+    np.testing.assert_allclose(joint_positions(sk, mo), ref, atol=1e-12)
+    out = write_bvh(tmp_path / "const_out.bvh", sk, mo)
+    assert "CHANNELS 4 Yposition Zrotation Xrotation Yrotation" in out.read_text()
+    assert _header_numbers(out.read_text()) == _header_numbers(const)
+    np.testing.assert_allclose(reference_positions(out.read_text())[1], ref, atol=1e-9)
+    # the root moves and Thigh's Yposition changes: no single carrier of the translation
+    vary = text.replace("1 2 3 4 5 6 7 8 9", "1 2 3 4 5 6 7 8 9 11")
+    vary = vary.replace("1 2 3 4 5 6 7 8 10", "1 2 4 4 5 6 6 8 10 12")
+    p = _write(tmp_path, vary)
+    with pytest.raises(BVHError, match=r"bad\.bvh: .*'Thigh' \(line 6, varies by 1\)"):
         read_bvh(p)
     sk, mo = read_bvh(p, joint_positions="ignore")
     assert sk.metadata["bvh"]["dropped_position_channels"] == {"Thigh": ["Yposition"]}

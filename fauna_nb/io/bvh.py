@@ -567,6 +567,40 @@ def _root_rotation(joint: _Joint, data, cols) -> np.ndarray:
     return _rotation_from_channels(order, data[:, [cols[c + "rotation"] for c in order]])
 
 
+def _rest_euler(R: np.ndarray, sequence: str) -> np.ndarray:
+    """Euler angles of one rest rotation, refined to machine precision.
+
+    :func:`euler_from_matrix` treats middle angles within ~1e-6 rad of
+    +-pi/2 as gimbal lock, which costs up to ~1e-6 rad; sideways bones (arms in
+    a T pose under a vertical spine) sit right there. A few Gauss-Newton steps
+    on the rotation error (Jacobian columns: the world axes of the three
+    elementary rotations) make ``matrix_from_euler(angles) == R`` to ~1e-15.
+    """
+    ang = np.asarray(euler_from_matrix(R, sequence), dtype=float)
+    axes = [_AXIS_INDEX[c] for c in sequence]
+    err = np.linalg.norm(R - matrix_from_euler(ang, sequence))
+    for _ in range(6):
+        if err < 1e-15:
+            break
+        E = R @ matrix_from_euler(ang, sequence).T
+        w = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+        J = np.empty((3, 3))
+        P = np.eye(3)
+        for k, ax in enumerate(axes):
+            J[:, k] = P[:, ax]
+            P = P @ _elementary(ax, np.array(ang[k]))
+        best = None
+        for rcond in (1e-12, 1e-9, 1e-6, 1e-3):  # near lock, two columns are almost parallel
+            cand = ang + np.linalg.lstsq(J, w, rcond=rcond)[0]
+            e = np.linalg.norm(R - matrix_from_euler(cand, sequence))
+            if best is None or e < best[0]:
+                best = (e, cand)
+        if best[0] >= err:
+            break
+        err, ang = best
+    return ang
+
+
 def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_positions):
     validate_sequence(euler_sequence)
     if not (np.isfinite(scale) and scale > 0):
@@ -642,7 +676,7 @@ def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_posit
     for i, j in enumerate(joints):
         Ap = np.eye(3) if j.parent < 0 else A[j.parent]
         rest_R = Ap.T @ A[i]
-        rest_rot = euler_from_matrix(rest_R, euler_sequence)
+        rest_rot = _rest_euler(rest_R, euler_sequence)
         rest_t = scale * (Ap.T @ eff[i])
         rot_order = "".join(c[0] for c in j.channels if c.endswith("rotation"))
         if rot_order and n_frames:
@@ -1090,7 +1124,8 @@ def write_bvh(
     file_offsets = np.empty((n, 3))
     for i, seg in enumerate(skeleton.segments):
         o = offsets[i]
-        tol = 1e-9 * max(1.0, float(np.linalg.norm(o)))
+        # 1e-6 relative: rest rotations stored as Euler angles lose up to ~1e-7 near gimbal lock
+        tol = 1e-6 * max(1.0, float(np.linalg.norm(o)))
         meta = joints_meta.get(seg.name)
         meta = meta if isinstance(meta, dict) else {}
         recorded = meta.get("offset")

@@ -10,6 +10,7 @@ BVH importer and three.js's BVHLoader read them.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -527,3 +528,234 @@ def test_write_validates_names_and_orders(tmp_path):
     assert sk2.names == ["root", "left arm", "left arm_end"]
     assert mo2.fps == pytest.approx(30.0, rel=1e-15) and mo2.n_frames == 3
     np.testing.assert_allclose(sk2["left arm"].length, 0.5)
+
+
+# ---------------------------------------------------------------------------- position channels
+DATA = Path(__file__).resolve().parents[1] / "data"
+ROT = ["Zrotation", "Xrotation", "Yrotation"]
+POS = ["Xposition", "Yposition", "Zposition"]
+
+
+def _joint(name, offset, channels, *children):
+    return (name, np.asarray(offset, float), list(channels), list(children))
+
+
+def _end(offset):
+    return ("End Site", np.asarray(offset, float), [], [])
+
+
+def _bvh_text(root, values: np.ndarray, frame_time=1 / 30) -> str:
+    """A BVH text of the hierarchy ``root`` with frame ``values`` (n_frames, n_channels)."""
+    out = ["HIERARCHY"]
+
+    def emit(j, depth, kw):
+        name, off, chans, kids = j
+        tab = "  " * depth
+        if name == "End Site":
+            out.extend([f"{tab}End Site", f"{tab}{{", f"{tab}  OFFSET {_v(off)}", f"{tab}}}"])
+            return
+        out.extend([f"{tab}{kw} {name}", f"{tab}{{", f"{tab}  OFFSET {_v(off)}"])
+        out.append(f"{tab}  CHANNELS {len(chans)} {' '.join(chans)}".rstrip())
+        for k in kids:
+            emit(k, depth + 1, "JOINT")
+        out.append(f"{tab}}}")
+
+    emit(root, 0, "ROOT")
+    out += ["MOTION", f"Frames: {len(values)}", f"Frame Time: {frame_time!r}"]
+    out += [" ".join(f"{v:.6f}" for v in row) for row in values]
+    return "\n".join(out) + "\n"
+
+
+def _v(a):
+    return " ".join(f"{x:.6f}" for x in a)
+
+
+def _walk(root):
+    """Joints (with channels) in file order."""
+    stack, out = [root], []
+    while stack:
+        j = stack.pop(0)
+        if j[0] != "End Site":
+            out.append(j)
+        stack[:0] = j[3]
+    return out
+
+
+def _values(root, n_frames, seed, *, constant_positions, varying=None, root_travel=None):
+    """Smooth random rotations; position channels constant at OFFSET + 3e-6 (as exporters round)
+    unless the joint is in ``varying`` {name: (n_frames, 3) values}."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 2 * np.pi, n_frames)
+    cols = []
+    for name, off, chans, _ in _walk(root):
+        for c in chans:
+            k = "XYZ".index(c[0])
+            if c.endswith("rotation"):
+                a, ph, f = rng.uniform(5, 40), rng.uniform(0, 6), rng.integers(1, 3)
+                cols.append(a * np.sin(f * t + ph))
+            elif varying and name in varying:
+                cols.append(varying[name][:, k])
+            elif root_travel is not None and name == root[0]:
+                cols.append(off[k] + root_travel[:, k])
+            else:
+                cols.append(np.full(n_frames, off[k] + constant_positions))
+    return np.stack(cols, axis=1)
+
+
+def _limb(prefix, offsets, chans):
+    j = _end(offsets[-1])
+    for k in range(len(offsets) - 2, -1, -1):
+        j = _joint(f"{prefix}{k}", offsets[k], chans, j)
+    return j
+
+
+def _biped(chans_all, root_name="Hips", root_offset=(0, 0, 0)):
+    leg = [(0, -40, 0), (0, -42, 3), (0, -8, 12)]
+    arm = [(14, 0, 0), (26, 0, 0), (24, 0, 0), (8, 0, 0)]
+    spine = _joint(
+        "Spine", (0, 10, 0), chans_all,
+        _joint("Chest", (0, 22, 0), chans_all,
+               _joint("Neck", (0, 20, 0), chans_all, _joint("Head", (0, 10, 2), chans_all,
+                                                          _end((0, 16, 0)))),
+               _limb("LeftArm", [(8, 18, 0)] + arm, chans_all),
+               _limb("RightArm", [(-8, 18, 0)] + [(-x, y, z) for x, y, z in arm], chans_all)),
+    )
+    return _joint(
+        root_name, root_offset, POS + ROT, spine,
+        _limb("LeftLeg", [(9, -6, 0)] + leg, chans_all),
+        _limb("RightLeg", [(-9, -6, 0)] + leg, chans_all),
+    )
+
+
+def _height(pos):
+    return float(np.max(np.ptp(pos[0], axis=0)))
+
+
+def _round_trip_error(tmp_path, text, name, exclude_root=False):
+    """Max joint-position error (fraction of height) of read -> oracle and write -> read."""
+    p = tmp_path / f"{name}.bvh"
+    p.write_text(text)
+    sk, mo = read_bvh(p)
+    names, ref = reference_positions(text)
+    assert sk.names == names
+    h = _height(ref)
+    got = joint_positions(sk, mo)
+    sel = slice(1, None) if exclude_root else slice(None)
+    read_err = float(np.max(np.abs(got[:, sel] - ref[:, sel]))) / h
+    out = write_bvh(tmp_path / f"{name}_out.bvh", sk, mo)
+    back = out.read_text()
+    names2, ref2 = reference_positions(back)
+    assert names2 == names
+    trip_err = float(np.max(np.abs(ref2 - ref))) / h  # every joint, the static root too
+    sk2, mo2 = read_bvh(out)
+    np.testing.assert_allclose(joint_positions(sk2, mo2), got, atol=1e-6 * h)
+    assert _header_numbers(back) == pytest.approx(_header_numbers(text), abs=1e-9)
+    return read_err, trip_err, sk, mo, back
+
+
+def test_bandai_style_hips_carries_translation(tmp_path):
+    """Static root, every joint with position channels; Hips carries the whole-body travel."""
+    chans = POS + ROT
+    body = _biped(chans, root_name="Hips", root_offset=(0, 0, 0))
+    root = _joint("reference", (0, 0, 0), POS + ROT, body)
+    n = 90
+    s = np.linspace(0, 1, n)
+    travel = np.stack([404 * s, 92 + 3 * np.sin(12 * s), -30 * s**2], axis=1)  # units; 138 tall
+    values = _values(root, n, 1, constant_positions=3e-6, varying={"Hips": travel})
+    values[:, :6] = 0.0  # the static root: neither moves nor turns
+    text = _bvh_text(root, values)
+    read_err, trip_err, sk, mo, back = _round_trip_error(tmp_path, text, "bandai", True)
+    assert read_err < 1e-9 and trip_err < 1e-6
+    assert sk.metadata["bvh"]["translation_joint"] == "Hips"
+    assert sk.metadata["bvh"]["joints"]["Spine"]["position"] == pytest.approx([3e-6, 10, 3e-6])
+    # the Hips travel is the root translation; the written root stays where it was
+    pos = joint_positions(sk, mo)
+    np.testing.assert_allclose(pos[:, sk.index("Hips")], travel, atol=1e-6)  # 6 decimals
+    data = np.array([[float(v) for v in ln.split()] for ln in back.split("Frame Time")[1]
+                     .splitlines()[1:] if ln.strip()])
+    np.testing.assert_allclose(data[:, :3], 0.0, atol=1e-9)
+    np.testing.assert_allclose(data[:, 6:9], travel, atol=1e-6)
+
+
+def test_bandai_style_turning_root(tmp_path):
+    """The carrier rule holds when the static root is rotated (its frame turns the travel)."""
+    body = _biped(POS + ROT)
+    root = _joint("reference", (0, 0, 0), POS + ROT, body)
+    n = 40
+    travel = np.stack([np.linspace(0, 200, n), np.full(n, 90.0), np.zeros(n)], axis=1)
+    values = _values(root, n, 2, constant_positions=0.0, varying={"Hips": travel})
+    values[:, :3] = [5.0, 0.0, -7.0]  # root at a constant place
+    text = _bvh_text(root, values)
+    read_err, trip_err, *_ = _round_trip_error(tmp_path, text, "turning", True)
+    assert read_err < 1e-9 and trip_err < 1e-6
+
+
+def test_mixamo_style_constant_joint_positions(tmp_path):
+    body = _biped(POS + ROT, root_name="mixamorig:Hips", root_offset=(0, 98.5, 0))
+    n = 50
+    travel = np.stack([np.linspace(0, 150, n), 2 * np.sin(np.linspace(0, 9, n)), np.zeros(n)], 1)
+    values = _values(body, n, 3, constant_positions=0.0, root_travel=travel)
+    text = _bvh_text(body, values)
+    read_err, trip_err, sk, mo, _ = _round_trip_error(tmp_path, text, "mixamo")
+    assert read_err < 1e-9 and trip_err < 1e-6
+    assert "translation_joint" not in sk.metadata["bvh"]
+    np.testing.assert_allclose(joint_positions(sk, mo)[:, 0], values[:, :3], atol=1e-6)
+
+
+def _quadruped(root_offset):
+    leg = [(0, -30, 0), (0, -28, 4), (0, -14, -2), (0, -6, 3)]
+    return _joint(
+        "Pelvis", root_offset, POS + ROT,
+        _limb("Spine", [(0, 2, 18), (0, 1, 20), (0, 0, 22), (0, 2, 20)], ROT),
+        _limb("Tail", [(0, 0, -10), (0, -4, -14), (0, -6, -12)], ROT),
+        _limb("LHind", [(8, -4, -4)] + leg, ROT),
+        _limb("RHind", [(-8, -4, -4)] + leg, ROT),
+    )
+
+
+def test_quadruped_non_zero_root_offset(tmp_path):
+    """Root channels are the root's position: the OFFSET is not added (Blender, three.js)."""
+    off = np.array([0.0, 7.7, 1.5])
+    root = _quadruped(off)
+    n = 60
+    travel = np.stack([np.zeros(n), 72 + np.sin(np.linspace(0, 6, n)), np.linspace(0, 300, n)], 1)
+    values = _values(root, n, 4, constant_positions=0.0, root_travel=travel - off)
+    text = _bvh_text(root, values)
+    read_err, trip_err, sk, mo, back = _round_trip_error(tmp_path, text, "quadruped")
+    assert read_err < 1e-9 and trip_err < 1e-6
+    np.testing.assert_allclose(joint_positions(sk, mo)[:, 0], travel, atol=1e-6)
+    np.testing.assert_allclose(sk.rest_translations[0], off)  # the rest pose stands at OFFSET
+    assert "OFFSET 0 7.7 1.5" in back
+
+
+def test_real_root_offset_cmu_16_15(tmp_path):
+    """A real take whose root OFFSET is non-zero (CMU 16_15, cm): channels replace the OFFSET."""
+    text = (DATA / "cmu_16_15_walk_60f.bvh").read_text()
+    first = [float(v) for v in text.split("Frame Time")[1].splitlines()[1].split()[:3]]
+    assert first == [6.939, 97.422, -151.953]  # == the root OFFSET: adding it doubles it
+    read_err, trip_err, sk, mo, _ = _round_trip_error(tmp_path, text, "cmu_16_15")
+    assert read_err < 1e-9 and trip_err < 1e-6
+    np.testing.assert_allclose(joint_positions(sk, mo)[0, 0], first, atol=1e-12)
+
+
+def test_real_amc2bvh_run(tmp_path):
+    text = (DATA / "cmu_02_03_run_40f.bvh").read_text()
+    read_err, trip_err, *_ = _round_trip_error(tmp_path, text, "run")
+    assert read_err < 1e-9 and trip_err < 1e-6
+
+
+def test_bundled_cmu_round_trip_fraction_of_height(cmu, tmp_path):
+    text = cmu_walk_path().read_text()
+    sub = text.split("Frames:")[0] + "Frames: 200\n" + "\n".join(
+        text.split("Frame Time:")[1].splitlines()[0:201]).join(["Frame Time:", "\n"])
+    read_err, trip_err, *_ = _round_trip_error(tmp_path, sub, "cmu01")
+    assert read_err < 1e-9 and trip_err < 1e-6
+
+
+def test_read_bvh_skeleton_uses_constant_positions(tmp_path):
+    body = _biped(POS + ROT)
+    values = _values(body, 5, 5, constant_positions=0.25)
+    p = tmp_path / "c.bvh"
+    p.write_text(_bvh_text(body, values))
+    full, _ = read_bvh(p)
+    np.testing.assert_array_equal(read_bvh_skeleton(p).rest_matrices, full.rest_matrices)

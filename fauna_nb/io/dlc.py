@@ -22,6 +22,7 @@ fitted in fauna_nb can be saved as DLC training labels.
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,11 +30,18 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DLCTracks", "project_to_dlc", "read_dlc", "write_dlc"]
+__all__ = ["DLCFormatError", "DLCTracks", "project_to_dlc", "read_dlc", "write_dlc"]
 
 _COORDS = ("x", "y", "likelihood")
 _H5_SUFFIXES = (".h5", ".hdf5", ".hdf")
 _DEFAULT_KEY = "df_with_missing"
+
+
+class DLCFormatError(ValueError):
+    """A DeepLabCut file is malformed, cut, not UTF-8, not HDF5, or holds pickled objects.
+
+    The message names the file and what was expected.
+    """
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,7 +166,10 @@ def _to_float(cell: str) -> float:
     cell = cell.strip()
     if cell == "" or cell.lower() == "nan":
         return np.nan
-    return float(cell)
+    v = float(cell)
+    if np.isinf(v):
+        raise ValueError(f"infinite value {cell!r}")
+    return v
 
 
 def _parse_table(levels: dict[str, list], values: np.ndarray, labels: list, path: Path,
@@ -167,34 +178,34 @@ def _parse_table(levels: dict[str, list], values: np.ndarray, labels: list, path
     n_cols = values.shape[1]
     for name, lv in levels.items():
         if len(lv) != n_cols:
-            raise ValueError(
+            raise DLCFormatError(
                 f"{path.name}: header row {name!r} has {len(lv)} entries, expected {n_cols}"
             )
     coords = [str(c) for c in levels["coords"]]
     bad = sorted(set(coords) - set(_COORDS))
     if bad:
-        raise ValueError(f"{path.name}: unknown coords {bad}; expected x, y, likelihood")
+        raise DLCFormatError(f"{path.name}: unknown coords {bad}; expected x, y, likelihood")
     scorers = list(dict.fromkeys(str(s) for s in levels["scorer"]))
     if len(scorers) != 1:
-        raise ValueError(f"{path.name}: expected one scorer, found {scorers}")
+        raise DLCFormatError(f"{path.name}: expected one scorer, found {scorers}")
     inds = [str(i) for i in levels["individuals"]] if "individuals" in levels else None
     chosen = None
     if inds is not None:
         names = list(dict.fromkeys(inds))
         if individual is None:
             if len(names) != 1:
-                raise ValueError(
+                raise DLCFormatError(
                     f"{path.name} is a multi-animal DLC file with individuals {names}; "
                     "pass individual=<name> to read one of them"
                 )
             individual = names[0]
         if individual not in names:
-            raise ValueError(f"{path.name}: no individual {individual!r}; have {names}")
+            raise DLCFormatError(f"{path.name}: no individual {individual!r}; have {names}")
         chosen = individual
         keep = [i for i, v in enumerate(inds) if v == individual]
     else:
         if individual is not None:
-            raise ValueError(
+            raise DLCFormatError(
                 f"{path.name} is a single-animal DLC file; individual={individual!r} "
                 "does not apply"
             )
@@ -207,7 +218,7 @@ def _parse_table(levels: dict[str, list], values: np.ndarray, labels: list, path
             bodyparts.append(bp)
         key = (bp, coords[i])
         if key in slots:
-            raise ValueError(f"{path.name}: column {key} appears twice")
+            raise DLCFormatError(f"{path.name}: column {key} appears twice")
         slots[key] = i
     n = values.shape[0]
     xy = np.full((n, len(bodyparts), 2), np.nan)
@@ -216,11 +227,11 @@ def _parse_table(levels: dict[str, list], values: np.ndarray, labels: list, path
     for j, bp in enumerate(bodyparts):
         for k, c in enumerate(("x", "y")):
             if (bp, c) not in slots:
-                raise ValueError(f"{path.name}: bodypart {bp!r} has no {c!r} column")
+                raise DLCFormatError(f"{path.name}: bodypart {bp!r} has no {c!r} column")
             xy[:, j, k] = values[:, slots[(bp, c)]]
         if has_lik:
             if (bp, "likelihood") not in slots:
-                raise ValueError(f"{path.name}: bodypart {bp!r} has no likelihood column")
+                raise DLCFormatError(f"{path.name}: bodypart {bp!r} has no likelihood column")
             lik[:, j] = values[:, slots[(bp, "likelihood")]]
         else:
             lik[:, j] = np.where(np.isfinite(xy[:, j]).all(axis=1), 1.0, np.nan)
@@ -231,9 +242,40 @@ def _parse_table(levels: dict[str, list], values: np.ndarray, labels: list, path
     return scorers[0], chosen, bodyparts, xy, lik, frame_labels
 
 
-def _read_csv(path: Path):
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+def _csv_text(path: Path, incomplete_last_line: str) -> str:
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DLCFormatError(
+            f"{path.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at line {line}); "
+            "expected a DeepLabCut CSV"
+        ) from None
+    if "\x00" in text:
+        raise DLCFormatError(f"{path.name}: contains NUL bytes; expected a DeepLabCut CSV")
+    if text and not text.endswith(("\n", "\r")):
+        # a file cut while being written ends inside its last row: "424.788" may read as "42"
+        head, _, last = text.rpartition("\n")
+        if incomplete_last_line == "error":
+            line = text.count("\n") + 1
+            raise DLCFormatError(
+                f"{path.name}: the last line ({line}) does not end with a newline, so the file "
+                "may be cut inside its last number; DeepLabCut ends every row with a newline. "
+                "If the file is complete, add a newline at its end, or pass "
+                "incomplete_last_line='keep' (or 'drop' to skip that row)"
+            )
+        if incomplete_last_line == "drop" and head:
+            text = head + "\n"
+    return text
+
+
+def _read_csv(path: Path, incomplete_last_line: str = "error"):
+    text = _csv_text(path, incomplete_last_line)
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise DLCFormatError(f"{path.name}: not a valid CSV ({exc})") from None
     levels: dict[str, list] = {}
     r = 0
     while r < len(rows) and rows[r] and rows[r][0].strip() in (
@@ -245,16 +287,17 @@ def _read_csv(path: Path):
             break
     missing = [k for k in ("scorer", "bodyparts", "coords") if k not in levels]
     if missing:
-        raise ValueError(
+        raise DLCFormatError(
             f"{path.name} is not a DLC CSV: header rows {missing} not found (expected rows "
             "starting 'scorer', ['individuals',] 'bodyparts', 'coords')"
         )
     coords_row = levels["coords"]
     n_index = next((i for i, c in enumerate(coords_row) if c.strip() in _COORDS), None)
     if n_index is None or n_index < 1:
-        raise ValueError(f"{path.name}: the coords row has no x/y/likelihood entries")
+        raise DLCFormatError(f"{path.name}: the coords row has no x/y/likelihood entries")
     width = len(coords_row)
     hdr = {k: [c.strip() for c in v[n_index:width]] for k, v in levels.items()}
+    first_line = r + 1
     data_rows = [row for row in rows[r:] if any(c.strip() for c in row)]
     # pandas writes an extra row naming the index levels (e.g. "frame,,,") for named indexes
     if data_rows and all(c.strip() == "" for c in data_rows[0][n_index:]):
@@ -263,14 +306,16 @@ def _read_csv(path: Path):
     labels: list = []
     for i, row in enumerate(data_rows):
         if len(row) != width:
-            raise ValueError(
+            raise DLCFormatError(
                 f"{path.name}: data row {i} has {len(row)} cells, expected {width} "
                 "(truncated or malformed file?)"
             )
         try:
             values[i] = [_to_float(c) for c in row[n_index:]]
         except ValueError:
-            raise ValueError(f"{path.name}: data row {i} has a non-numeric value") from None
+            raise DLCFormatError(
+                f"{path.name}: data row {i} (line {first_line + i}) has a non-numeric or infinite value"
+            ) from None
         idx = row[:n_index]
         if n_index == 1:
             s = idx[0].strip()
@@ -281,28 +326,9 @@ def _read_csv(path: Path):
 
 
 def _read_h5(path: Path, key: str | None):
-    import pandas as pd
+    from ._dlc_h5 import read_dlc_h5
 
-    try:
-        df = pd.read_hdf(path, key=key) if key is not None else pd.read_hdf(path)
-    except ImportError as exc:  # pytables missing
-        raise ImportError("reading DLC .h5 files needs the 'tables' package") from exc
-    if not isinstance(df, pd.DataFrame) or not isinstance(df.columns, pd.MultiIndex):
-        raise ValueError(f"{path.name}: expected a DataFrame with MultiIndex columns (DLC layout)")
-    names = list(df.columns.names)
-    if names[-1] != "coords" or "bodyparts" not in names or names[0] != "scorer":
-        if df.columns.nlevels in (3, 4):
-            names = ["scorer", "bodyparts", "coords"] if df.columns.nlevels == 3 else [
-                "scorer", "individuals", "bodyparts", "coords"]
-        else:
-            raise ValueError(f"{path.name}: column levels {df.columns.names} are not DLC's")
-    hdr = {n: [str(v) for v in df.columns.get_level_values(i)] for i, n in enumerate(names)}
-    values = df.to_numpy(dtype=float)
-    if isinstance(df.index, pd.MultiIndex):
-        labels = [tuple(str(x) for x in t) for t in df.index]
-    else:
-        labels = [int(v) if isinstance(v, (int, np.integer)) else str(v) for v in df.index]
-    return hdr, values, labels
+    return read_dlc_h5(path, key)
 
 
 # ---------------------------------------------------------------------- public
@@ -313,6 +339,7 @@ def read_dlc(
     individual: str | None = None,
     fps: float | None = None,
     key: str | None = None,
+    incomplete_last_line: str = "error",
 ) -> DLCTracks:
     """Read a DeepLabCut keypoint file (CSV or HDF5).
 
@@ -332,6 +359,12 @@ def read_dlc(
         Frame rate to attach (DLC files do not store it).
     key : str, optional
         HDF5 key; by default the file's only key (DLC uses ``"df_with_missing"``).
+    incomplete_last_line : {"error", "keep", "drop"}
+        CSV only: what to do when the file does not end with a newline, the
+        mark of a file cut while it was written (its last number may be cut,
+        "424.788" reading as "42"). ``"error"`` (default) raises
+        :class:`DLCFormatError`; ``"keep"`` reads the line as it is (for a
+        complete hand-made file); ``"drop"`` skips it.
 
     Returns
     -------
@@ -339,22 +372,37 @@ def read_dlc(
 
     Raises
     ------
+    DLCFormatError
+        (a ``ValueError``) Not a DLC layout, malformed or cut rows, not UTF-8,
+        not HDF5, pickled objects in an ``.h5`` (never unpickled), several
+        individuals without ``individual=``; the message names the file.
     ValueError
-        Not a DLC layout, malformed rows, several individuals without
-        ``individual=``, or an unknown file type.
+        An unknown file type or a bad argument.
     FileNotFoundError
         The file does not exist.
     """
     p = _check_path(path)
     _check_threshold(likelihood_threshold)
+    if incomplete_last_line not in ("error", "keep", "drop"):
+        raise ValueError(
+            f"incomplete_last_line must be 'error', 'keep' or 'drop', got {incomplete_last_line!r}"
+        )
     kind = _kind(p)
     if not p.is_file():
         raise FileNotFoundError(f"no DLC file at {p}")
-    hdr, values, labels = _read_csv(p) if kind == "csv" else _read_h5(p, key)
+    if kind == "csv":
+        hdr, values, labels = _read_csv(p, incomplete_last_line)
+    else:
+        hdr, values, labels = _read_h5(p, key)
     scorer, ind, bodyparts, xy, lik, frame_labels = _parse_table(
         hdr, values, labels, p, individual
     )
-    tracks = DLCTracks(bodyparts, xy, lik, scorer or "unknown", fps, ind, frame_labels)
+    try:
+        tracks = DLCTracks(bodyparts, xy, lik, scorer or "unknown", fps, ind, frame_labels)
+    except ValueError as exc:
+        if fps is not None and "fps" in str(exc):
+            raise
+        raise DLCFormatError(f"{p.name}: {exc}") from None
     if likelihood_threshold is not None:
         tracks = tracks.thresholded(likelihood_threshold)
     return tracks

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from fauna_nb.capture.camera import OrthographicCamera
-from fauna_nb.io.dlc import DLCTracks, project_to_dlc, read_dlc, write_dlc
+from fauna_nb.io.dlc import DLCFormatError, DLCTracks, project_to_dlc, read_dlc, write_dlc
 from fauna_nb.model import Motion, Segment, Skeleton
 
 
@@ -195,3 +195,169 @@ def test_project_to_dlc_joints_and_landmarks(tmp_path):
     np.testing.assert_allclose(read_dlc(p).points, t.points, rtol=1e-12)
     with pytest.raises(ValueError, match="joints' or 'landmarks"):
         project_to_dlc(sk, motion, cam, points="bones")
+
+
+# ---------------------------------------------------------------------------- safe loading
+def _frame(tracks, individuals=None, index=None):
+    cols = []
+    for ind in individuals or [None]:
+        for bp in tracks.bodyparts:
+            for c in ("x", "y", "likelihood"):
+                cols.append((tracks.scorer, bp, c) if ind is None else (tracks.scorer, ind, bp, c))
+    names = ["scorer", "bodyparts", "coords"]
+    if individuals:
+        names.insert(1, "individuals")
+    data = np.stack([tracks.points[..., 0], tracks.points[..., 1], tracks.likelihood], -1)
+    data = data.reshape(tracks.n_frames, -1)
+    if individuals:
+        data = np.concatenate([data + 1000 * k for k in range(len(individuals))], axis=1)
+    return pd.DataFrame(data, columns=pd.MultiIndex.from_tuples(cols, names=names), index=index)
+
+
+@pytest.mark.parametrize("fmt", ["table", "fixed"])
+def test_h5_read_with_h5py_equals_pandas(tmp_path, tracks, fmt):
+    """DeepLabCut writes format='table'; both pandas layouts read without pandas/PyTables."""
+    df = _frame(tracks)
+    p = tmp_path / "t.h5"
+    df.to_hdf(p, key="df_with_missing", format=fmt, mode="w")
+    t = read_dlc(p, likelihood_threshold=None)
+    assert t.bodyparts == tracks.bodyparts and t.scorer == tracks.scorer
+    np.testing.assert_array_equal(t.points, tracks.points)
+    np.testing.assert_array_equal(t.likelihood, tracks.likelihood)
+    assert t.frame_labels is None
+
+
+@pytest.mark.parametrize("fmt", ["table", "fixed"])
+def test_h5_multi_animal(tmp_path, tracks, fmt):
+    p = tmp_path / "ma.h5"
+    _frame(tracks, individuals=["mare", "foal"]).to_hdf(p, key="df_with_missing", format=fmt)
+    with pytest.raises(ValueError, match=r"ma\.h5 is a multi-animal.*\['mare', 'foal'\]"):
+        read_dlc(p)
+    t = read_dlc(p, individual="foal", likelihood_threshold=None)
+    assert t.individual == "foal"
+    np.testing.assert_array_equal(t.points, tracks.points + 1000)
+
+
+def test_h5_labelled_data_multiindex_rows(tmp_path, tracks):
+    rows = pd.MultiIndex.from_tuples(
+        [("labeled-data", "clip", f"img{k:03d}.png") for k in range(tracks.n_frames)]
+    )
+    p = tmp_path / "CollectedData_me.h5"
+    _frame(tracks, index=rows).to_hdf(p, key="df_with_missing", mode="w")
+    t = read_dlc(p, likelihood_threshold=None)
+    assert t.frame_labels[2] == ("labeled-data", "clip", "img002.png")
+
+
+class _Payload:
+    """Unpickling this creates a file: the proof that a loader ran code from the file."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_h5_pickled_callable_is_not_executed(tmp_path, tracks):
+    marker = tmp_path / "pwned.txt"
+    df = _frame(tracks)
+    df[(tracks.scorer, "evil", "x")] = [_Payload(marker)] * tracks.n_frames
+    p = tmp_path / "labels.h5"
+    with pytest.warns(pd.errors.PerformanceWarning):
+        df.to_hdf(p, key="df_with_missing", mode="w")  # pickles the object column
+    pd.read_hdf(p)  # pandas does run it (the hazard) ...
+    assert marker.exists()
+    marker.unlink()
+    with pytest.raises(DLCFormatError, match=r"labels\.h5: holds Python objects"):
+        read_dlc(p)  # ... fauna_nb does not
+    assert not marker.exists()
+
+
+def test_h5_pickled_attribute_is_not_executed(tmp_path, tracks):
+    """A table-layout file whose pickled column labels were replaced by a callable."""
+    import pickle
+
+    import h5py
+
+    marker = tmp_path / "pwned.txt"
+    p = tmp_path / "t.h5"
+    _frame(tracks).to_hdf(p, key="df_with_missing", format="table", mode="w")
+    with h5py.File(p, "r+") as f:
+        f["df_with_missing"].attrs["non_index_axes"] = np.bytes_(
+            pickle.dumps(_Payload(marker), protocol=0)
+        )
+    with pytest.raises(DLCFormatError, match=r"t\.h5: attribute 'non_index_axes'.*opcode"):
+        read_dlc(p)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize(
+    "content, pattern",
+    [
+        (b"not an hdf5 file at all", r"junk\.h5: not a readable HDF5 file"),
+        (b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 4, r"junk\.h5: not a readable HDF5"),
+        (b"", r"junk\.h5: not a readable HDF5"),
+    ],
+)
+def test_garbage_h5(tmp_path, content, pattern):
+    p = tmp_path / "junk.h5"
+    p.write_bytes(content)
+    with pytest.raises(DLCFormatError, match=pattern):
+        read_dlc(p)
+
+
+def test_h5_without_dataframe(tmp_path):
+    import h5py
+
+    p = tmp_path / "other.h5"
+    with h5py.File(p, "w") as f:
+        f.create_dataset("x", data=np.arange(3))
+        f.create_group("df_with_missing")
+    with pytest.raises(DLCFormatError, match=r"other\.h5: key 'df_with_missing' is not a pandas"):
+        read_dlc(p)
+
+
+def test_csv_non_utf8_names_the_file(tmp_path, tracks):
+    p = write_dlc(tmp_path / "latin.csv", tracks)
+    p.write_bytes(p.read_bytes().replace(b"withers", b"w\xe9thers"))
+    with pytest.raises(DLCFormatError, match=r"latin\.csv: not UTF-8 text \(byte 0xe9 at line 2\)"):
+        read_dlc(p)
+
+
+def test_csv_cut_inside_last_number_is_detected(tmp_path):
+    p = tmp_path / "cut.csv"
+    full = "scorer,s,s,s\nbodyparts,a,a,a\ncoords,x,y,likelihood\n0,1.5,2.5,0.9\n1,3.5,424.788,0.9\n"
+    p.write_text(full.replace("424.788,0.9\n", "42"))
+    with pytest.raises(DLCFormatError, match=r"cut\.csv: the last line \(5\) does not end"):
+        read_dlc(p)
+    p.write_text(full.rstrip("\n"))  # complete but without the final newline
+    assert read_dlc(p, incomplete_last_line="keep").points[1, 0, 1] == 424.788
+    assert read_dlc(p, incomplete_last_line="drop").n_frames == 1
+
+
+def test_csv_every_cut_point_errors_or_reads_a_true_prefix(tmp_path, tracks):
+    """A file cut at any byte never reads a wrong number (the issue counted 17 of 241 wrong)."""
+    p = write_dlc(tmp_path / "t.csv", tracks)
+    raw = p.read_bytes()
+    ref = read_dlc(p, likelihood_threshold=None)
+    header = raw.index(b"\n0,")
+    silent = errors = 0
+    for cut in range(header, len(raw)):
+        q = tmp_path / "c.csv"
+        q.write_bytes(raw[:cut])
+        try:
+            t = read_dlc(q, likelihood_threshold=None)
+        except DLCFormatError:
+            errors += 1
+            continue
+        n = t.n_frames
+        same = np.array_equal(t.points, ref.points[:n], equal_nan=True) and np.array_equal(
+            t.likelihood, ref.likelihood[:n], equal_nan=True
+        )
+        silent += not same
+    assert silent == 0
+    assert errors > 0.9 * (len(raw) - header)
+
+
+def test_dlc_error_is_a_value_error():
+    assert issubclass(DLCFormatError, ValueError)

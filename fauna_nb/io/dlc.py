@@ -297,7 +297,6 @@ def _read_csv(path: Path, incomplete_last_line: str = "error"):
         raise DLCFormatError(f"{path.name}: the coords row has no x/y/likelihood entries")
     width = len(coords_row)
     hdr = {k: [c.strip() for c in v[n_index:width]] for k, v in levels.items()}
-    first_line = r + 1
     data_rows = [row for row in rows[r:] if any(c.strip() for c in row)]
     # pandas writes an extra row naming the index levels (e.g. "frame,,,") for named indexes
     if data_rows and all(c.strip() == "" for c in data_rows[0][n_index:]):
@@ -314,7 +313,7 @@ def _read_csv(path: Path, incomplete_last_line: str = "error"):
             values[i] = [_to_float(c) for c in row[n_index:]]
         except ValueError:
             raise DLCFormatError(
-                f"{path.name}: data row {i} (line {first_line + i}) has a non-numeric or infinite value"
+                f"{path.name}: data row {i} has a non-numeric or infinite value"
             ) from None
         idx = row[:n_index]
         if n_index == 1:

@@ -326,7 +326,10 @@ def test_csv_non_utf8_names_the_file(tmp_path, tracks):
 
 def test_csv_cut_inside_last_number_is_detected(tmp_path):
     p = tmp_path / "cut.csv"
-    full = "scorer,s,s,s\nbodyparts,a,a,a\ncoords,x,y,likelihood\n0,1.5,2.5,0.9\n1,3.5,424.788,0.9\n"
+    full = (
+        "scorer,s,s,s\nbodyparts,a,a,a\ncoords,x,y,likelihood\n0,1.5,2.5,0.9\n"
+        "1,3.5,424.788,0.9\n"
+    )
     p.write_text(full.replace("424.788,0.9\n", "42"))
     with pytest.raises(DLCFormatError, match=r"cut\.csv: the last line \(5\) does not end"):
         read_dlc(p)

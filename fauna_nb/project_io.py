@@ -28,11 +28,126 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.project_file import load_project_file, save_project_file
+from .io.project_file import ProjectFileError, load_project_file, save_project_file
 
 __all__ = ["load_project", "project_to_state", "save_project", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
+
+_NUMBER = (int, float)
+_OPT = type(None)
+# key -> allowed types of the manifest's top-level values (checked before anything is built)
+_SCHEMA: dict[str, tuple] = {
+    "project_schema": (int,),
+    "name": (str,),
+    "video": (dict,),
+    "pipeline": (dict,),
+    "skeleton": (dict,),
+    "camera": (dict,),
+    "tracks": (list,),
+    "anchors": (list,),
+    "keyframes": (dict, _OPT),
+    "motion": (dict, _OPT),
+    "pull_settings": (dict, _OPT),
+    "hidden": (list,),
+    "provenance": (list,),
+    "view": (dict,),
+}
+_OPTIONAL = {"name", "pull_settings", "hidden", "provenance", "view"}
+_VIDEO = {"n_frames": (int,), "fps": (*_NUMBER, _OPT), "path": (str, _OPT),
+          "checksum": (str, _OPT)}
+_VIEW = {"frame": (int,), "selected": (str, _OPT), "joint": (str, _OPT), "mode": (str,),
+         "layer": (str,)}
+
+
+def _kind(types: tuple) -> str:
+    names = {dict: "an object", list: "a list", str: "a string", int: "an integer",
+             float: "a number", _OPT: "null"}
+    return " or ".join(dict.fromkeys(names.get(t, t.__name__) for t in types))
+
+
+def _is(value, types: tuple) -> bool:
+    if isinstance(value, bool):
+        return bool in types
+    return isinstance(value, types)
+
+
+def _check_fields(d: dict, spec: dict, where: str, name: str, optional=()) -> None:
+    for key, types in spec.items():
+        if key not in d:
+            if key in optional:
+                continue
+            raise ProjectFileError(f"{name}: manifest {where} lacks the key {key!r}")
+        if not _is(d[key], types):
+            got = "null" if d[key] is None else type(d[key]).__name__
+            raise ProjectFileError(
+                f"{name}: manifest {where}[{key!r}] must be {_kind(types)}, got {got}"
+            )
+
+
+def _check_manifest(manifest: dict, arrays: dict, name: str) -> None:
+    """Schema check of a project manifest before anything is built from it.
+
+    Raises
+    ------
+    ProjectFileError
+        A missing key, a null or a wrong type where the loader needs a value,
+        or an array the manifest refers to that is not in the file.
+    """
+    if not isinstance(manifest, dict):
+        raise ProjectFileError(f"{name}: the project manifest must be an object")
+    schema = manifest.get("project_schema")
+    if not isinstance(schema, int) or isinstance(schema, bool):
+        raise ProjectFileError(f"{name} is not a fauna_nb project file (no project_schema)")
+    if schema > SCHEMA_VERSION:
+        raise ProjectFileError(
+            f"{name} was written by a newer fauna_nb (project schema {schema}; this version "
+            f"reads up to {SCHEMA_VERSION}): upgrade fauna_nb to open it"
+        )
+    _check_fields(manifest, _SCHEMA, "", name, optional=_OPTIONAL)
+    _check_fields(manifest["video"], _VIDEO, "['video']", name, optional={"path", "checksum",
+                                                                           "fps"})
+    if "view" in manifest:
+        _check_fields(manifest["view"], _VIEW, "['view']", name, optional=set(_VIEW))
+    for i, t in enumerate(manifest["tracks"]):
+        if not isinstance(t, dict):
+            raise ProjectFileError(f"{name}: manifest ['tracks'][{i}] must be an object")
+    for i, a in enumerate(manifest["anchors"]):
+        if not isinstance(a, dict):
+            raise ProjectFileError(f"{name}: manifest ['anchors'][{i}] must be an object")
+        _check_fields(a, {"contour": (str,), "state": (dict,)}, f"['anchors'][{i}]", name)
+    hidden = manifest.get("hidden", [])
+    for i, h in enumerate(hidden):
+        if not isinstance(h, str):
+            raise ProjectFileError(f"{name}: manifest ['hidden'][{i}] must be a string")
+        if f"hidden/{i}" not in arrays:
+            raise ProjectFileError(f"{name}: array 'hidden/{i}' (mask of {h!r}) is missing")
+    if manifest["motion"] is not None:
+        _check_fields(manifest["motion"], {"fps": _NUMBER}, "['motion']", name)
+        for k in ("motion/rotations", "motion/root_translation"):
+            if k not in arrays:
+                raise ProjectFileError(f"{name}: the manifest lists a motion but {k!r} is missing")
+
+
+class _part:
+    """Context manager: a malformed part of a project becomes a ProjectFileError naming it."""
+
+    def __init__(self, name: str, what: str):
+        self.name, self.what = name, what
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None or isinstance(exc, (ProjectFileError, OSError)):
+            return False
+        if isinstance(exc, (KeyError, TypeError, AttributeError, ValueError, IndexError,
+                            RecursionError)):
+            raise ProjectFileError(
+                f"{self.name}: {self.what} in the project file is malformed "
+                f"({type(exc).__name__}: {exc})"
+            ) from exc
+        return False
 
 
 def _prefixed(prefix: str, arrays: dict) -> dict:
@@ -128,8 +243,12 @@ def load_project(path, *, video=None):
 
     Raises
     ------
+    ProjectFileError
+        (a ``ValueError``) Corrupt, truncated or newer-schema files, and
+        manifests with a missing key, a null or a wrong type, or a malformed
+        part (the message names the file and the part); nothing is changed.
     ValueError
-        Corrupt, truncated or newer-schema files (nothing is changed).
+        The video differs from the recorded one (checksum, frame count).
     FileNotFoundError
         The recorded video cannot be found and ``video`` was not given.
     """
@@ -144,14 +263,8 @@ def load_project(path, *, video=None):
 
     path = Path(path)
     manifest, arrays = load_project_file(path)
-    schema = manifest.get("project_schema")
-    if not isinstance(schema, int):
-        raise ValueError(f"{path} is not a fauna_nb project file (no project_schema)")
-    if schema > SCHEMA_VERSION:
-        raise ValueError(
-            f"{path} was written by a newer fauna_nb (project schema {schema}; this version "
-            f"reads up to {SCHEMA_VERSION}): upgrade fauna_nb to open it"
-        )
+    name = path.name
+    _check_manifest(manifest, arrays, name)
     ref = manifest["video"]
     if video is None:
         if not ref.get("path"):
@@ -172,11 +285,17 @@ def load_project(path, *, video=None):
                 "(checksum mismatch): pass video=... explicitly to use it anyway"
             )
         video = found
+    with _part(name, "the skeleton"):
+        skeleton = skeleton_from_dict(manifest["skeleton"])
+    with _part(name, "the camera"):
+        camera = camera_from_dict(manifest["camera"])
+    with _part(name, "the preprocessing pipeline"):
+        pipeline = Pipeline.from_dict(manifest["pipeline"])
     project = Project(
         video,
-        skeleton=skeleton_from_dict(manifest["skeleton"]),
-        camera=camera_from_dict(manifest["camera"]),
-        pipeline=Pipeline.from_dict(manifest["pipeline"]),
+        skeleton=skeleton,
+        camera=camera,
+        pipeline=pipeline,
         fps=ref.get("fps"),
         name=manifest.get("name", "project"),
     )
@@ -185,36 +304,43 @@ def load_project(path, *, video=None):
             f"the video has {len(project.video)} frames, the project expects {ref['n_frames']}"
         )
     for i, meta in enumerate(manifest["tracks"]):
-        track = ContourTrack.from_state(meta, _unprefixed(f"tracks/{i}", arrays))
+        with _part(name, f"contour track {i}"):
+            track = ContourTrack.from_state(meta, _unprefixed(f"tracks/{i}", arrays))
         project.tracks[track.name] = track
     for i, entry in enumerate(manifest["anchors"]):
-        project.anchors[entry["contour"]] = Anchors.from_state(
-            entry["state"], _unprefixed(f"anchors/{i}", arrays)
-        )
+        with _part(name, f"anchors {i} ({entry['contour']!r})"):
+            project.anchors[entry["contour"]] = Anchors.from_state(
+                entry["state"], _unprefixed(f"anchors/{i}", arrays)
+            )
     if manifest["keyframes"] is not None:
-        project.keyframes = KeyFrames.from_state(
-            manifest["keyframes"], _unprefixed("keyframes", arrays)
-        )
+        with _part(name, "the key frames"):
+            project.keyframes = KeyFrames.from_state(
+                manifest["keyframes"], _unprefixed("keyframes", arrays)
+            )
     if manifest["motion"] is not None:
-        project.motion = Motion(
-            arrays["motion/rotations"], arrays["motion/root_translation"], manifest["motion"]["fps"]
-        )
+        with _part(name, "the motion"):
+            project.motion = Motion(
+                arrays["motion/rotations"], arrays["motion/root_translation"],
+                manifest["motion"]["fps"],
+            )
     if "residuals" in arrays:
         project.residuals = arrays["residuals"]
     project.hidden = {
-        name: arrays[f"hidden/{i}"] for i, name in enumerate(manifest.get("hidden", []))
+        h: arrays[f"hidden/{i}"] for i, h in enumerate(manifest.get("hidden", []))
     }
     if manifest.get("pull_settings") is not None:
         from .capture.pull_settings import PullSettings
 
-        project.pull_settings = PullSettings.from_state(
-            manifest["pull_settings"], _unprefixed("pull_settings", arrays)
-        )
+        with _part(name, "the pull settings"):
+            project.pull_settings = PullSettings.from_state(
+                manifest["pull_settings"], _unprefixed("pull_settings", arrays)
+            )
     project.provenance = list(manifest.get("provenance", []))
     view = manifest.get("view", {})
-    project.view.frame = int(view.get("frame", 0))
-    project.view.selected = view.get("selected")
-    project.view.joint = view.get("joint")
-    project.view.mode = view.get("mode", "add")
-    project.view.layer = view.get("layer", "original")
+    with _part(name, "the view state"):
+        project.view.frame = int(view.get("frame", 0))
+        project.view.selected = view.get("selected")
+        project.view.joint = view.get("joint")
+        project.view.mode = view.get("mode", "add")
+        project.view.layer = view.get("layer", "original")
     return project

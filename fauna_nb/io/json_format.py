@@ -47,7 +47,6 @@ import importlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -57,7 +56,11 @@ from fauna_nb.model.motion import Motion
 from fauna_nb.model.skeleton import BoneVolume, Segment, Skeleton
 from fauna_nb.model.validation import check_motion, check_skeleton
 
+from ._tempfiles import locked_temp, remove_stale_temps
+
 __all__ = [
+    "JSONFormatError",
+    "MAX_JSON_DEPTH",
     "load_motion",
     "load_skeleton",
     "motion_from_dict",
@@ -87,30 +90,82 @@ def _atomic_write_text(path, text: str) -> Path:
         umask = os.umask(0)
         os.umask(umask)
         mode = 0o666 & ~umask
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
+    remove_stale_temps(target)  # orphans of earlier saves that were killed
+    fd, tmp = locked_temp(folder, target.name)
+    fh = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
     try:
         os.chmod(tmp, mode)  # mkstemp makes 0600 files; keep the usual permissions
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
         os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    finally:
+        fh.close()  # releases the lock that marks the temporary file as in use
     return target
+
+
+#: Deepest nesting of lists/objects a loaded JSON document may have.
+MAX_JSON_DEPTH = 100
+
+
+class JSONFormatError(ValueError):
+    """A fauna_nb JSON file is malformed: the message names the file and what was expected."""
+
+
+def json_depth(text: str) -> int:
+    """Deepest nesting of ``[`` / ``{`` in a JSON text (strings skipped), without parsing it."""
+    import re
+
+    stripped = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    raw = np.frombuffer(stripped.encode("utf-8", errors="replace"), dtype=np.uint8)
+    step = np.zeros(len(raw), dtype=np.int64)
+    step[(raw == ord("[")) | (raw == ord("{"))] = 1
+    step[(raw == ord("]")) | (raw == ord("}"))] = -1
+    return int(np.cumsum(step).max(initial=0))
+
+
+def loads_limited(text: str, name: str, *, max_depth: int = MAX_JSON_DEPTH,
+                  error: type = None):
+    """``json.loads`` with a nesting limit; errors as ``error(f"{name}: ...")``."""
+    error = JSONFormatError if error is None else error
+    depth = json_depth(text)
+    if depth > max_depth:
+        raise error(f"{name}: JSON nested {depth} levels deep; at most {max_depth} allowed")
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise error(f"{name}: not valid JSON ({exc})") from None
 
 
 def _load_json(path) -> dict:
     p = Path(os.fspath(path))
+    raw = p.read_bytes()
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{p.name}: not valid JSON ({exc})") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise JSONFormatError(
+            f"{p.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
+        ) from None
+    doc = loads_limited(text, p.name)
     if not isinstance(doc, dict):
-        raise ValueError(f"{p.name}: expected a JSON object, got {type(doc).__name__}")
+        raise JSONFormatError(f"{p.name}: expected a JSON object, got {type(doc).__name__}")
     return doc
+
+
+def _from_file(path, build):
+    """Run ``build(doc)`` on a loaded document; malformed content -> JSONFormatError(file)."""
+    p = Path(os.fspath(path))
+    doc = _load_json(p)
+    try:
+        return build(doc)
+    except JSONFormatError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, RecursionError) as exc:
+        raise JSONFormatError(f"{p.name}: {exc}") from None
 
 
 def _check_header(d, fmt: str) -> None:
@@ -471,7 +526,7 @@ def load_skeleton(path, *, limit_classes: Mapping[str, type] | None = None) -> S
     -------
     Skeleton
     """
-    return skeleton_from_dict(_load_json(path), limit_classes=limit_classes)
+    return _from_file(path, lambda d: skeleton_from_dict(d, limit_classes=limit_classes))
 
 
 def save_motion(path, motion: Motion, skeleton: Skeleton | None = None) -> Path:
@@ -508,4 +563,4 @@ def load_motion(path, skeleton: Skeleton | None = None) -> Motion:
     -------
     Motion
     """
-    return motion_from_dict(_load_json(path), skeleton)
+    return _from_file(path, lambda d: motion_from_dict(d, skeleton))

@@ -20,7 +20,10 @@ folder, flushed and fsynced, re-read and verified, and only then moved over
 the target with :func:`os.replace` (the folder is fsynced too on POSIX). A
 failure at any point leaves the previous file untouched and removes the
 temporary file. With ``overwrite=True`` the previous file is kept as
-``<name>.bak``.
+``<name>.bak``. A save killed outright (SIGKILL, power loss) can leave its
+temporary file ``.<name>.XXXXXXXX.tmp`` behind; the next save of the same file
+removes it (see :mod:`fauna_nb.io._tempfiles`: only files of that exact
+pattern whose writer is gone).
 
 Loading checks, before returning anything: the zip's structure and CRCs, the
 container format and schema version (a newer schema gives
@@ -49,6 +52,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
+
+from ._tempfiles import locked_temp, remove_stale_temps
 
 __all__ = [
     "FORMAT",
@@ -214,13 +219,13 @@ def save_project_file(path, manifest: dict, arrays: dict[str, np.ndarray], *,
     if p.exists() and not p.is_file():
         raise IsADirectoryError(f"{p} exists and is not a file")
     manifest_bytes, npz = _encode(content, arrs)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
-    tmp = Path(tmp_name)
+    remove_stale_temps(p)  # orphans of earlier saves that were killed
+    fd, tmp = locked_temp(folder, p.name)
+    fh = os.fdopen(fd, "wb")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            _write_zip(fh, manifest_bytes, npz)
-            fh.flush()
-            os.fsync(fh.fileno())
+        _write_zip(fh, manifest_bytes, npz)
+        fh.flush()
+        os.fsync(fh.fileno())
         _verify(tmp, manifest_bytes, npz)
         if p.exists():
             _keep_backup(p)
@@ -229,6 +234,8 @@ def save_project_file(path, manifest: dict, arrays: dict[str, np.ndarray], *,
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        fh.close()  # releases the lock that marks the temporary file as in use
     return p
 
 
@@ -287,9 +294,12 @@ def _read_members_unchecked(p: Path) -> tuple[dict, bytes]:
         if bad is not None:
             raise ProjectFileError(f"{p.name} is corrupt: member {bad!r} fails its CRC check")
         try:
-            doc = json.loads(zf.read(_MANIFEST).decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ProjectFileError(f"{p.name}: {_MANIFEST} is not valid JSON ({exc})") from exc
+            text = zf.read(_MANIFEST).decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ProjectFileError(f"{p.name}: {_MANIFEST} is not UTF-8 ({exc})") from None
+        from .json_format import loads_limited
+
+        doc = loads_limited(text, f"{p.name}: {_MANIFEST}", error=ProjectFileError)
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
             raise ProjectFileError(f"{p.name} is not a fauna_nb project file (format {got!r})")

@@ -30,7 +30,8 @@ import numpy as np
 
 from .io.project_file import ProjectFileError, load_project_file, save_project_file
 
-__all__ = ["load_project", "project_to_state", "save_project", "SCHEMA_VERSION"]
+__all__ = ["load_project", "project_from_state", "project_to_state", "save_project",
+           "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
 
@@ -56,6 +57,7 @@ _SCHEMA: dict[str, tuple] = {
 _OPTIONAL = {"name", "pull_settings", "hidden", "provenance", "view"}
 _VIDEO = {"n_frames": (int,), "fps": (*_NUMBER, _OPT), "path": (str, _OPT),
           "checksum": (str, _OPT)}
+_TRACK = {"name": (str,), "closed": (bool,), "n_frames": (int,), "n_points": (int,)}
 _VIEW = {"frame": (int,), "selected": (str, _OPT), "joint": (str, _OPT), "mode": (str,),
          "layer": (str,)}
 
@@ -112,6 +114,7 @@ def _check_manifest(manifest: dict, arrays: dict, name: str) -> None:
     for i, t in enumerate(manifest["tracks"]):
         if not isinstance(t, dict):
             raise ProjectFileError(f"{name}: manifest ['tracks'][{i}] must be an object")
+        _check_fields(t, _TRACK, f"['tracks'][{i}]", name, optional={"closed"})
     for i, a in enumerate(manifest["anchors"]):
         if not isinstance(a, dict):
             raise ProjectFileError(f"{name}: manifest ['anchors'][{i}] must be an object")
@@ -252,6 +255,30 @@ def load_project(path, *, video=None):
     FileNotFoundError
         The recorded video cannot be found and ``video`` was not given.
     """
+
+    path = Path(path)
+    manifest, arrays = load_project_file(path)
+    return project_from_state(manifest, arrays, path=path, video=video)
+
+
+def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
+    """Build a project from a loaded manifest and its arrays (the second half of loading).
+
+    Parameters
+    ----------
+    manifest, arrays
+        As returned by :func:`fauna_nb.io.project_file.load_project_file`.
+    path : str or Path
+        The project file (for messages and to find a video recorded with a
+        relative path).
+    video : optional
+        As for :func:`load_project`.
+
+    Raises
+    ------
+    ProjectFileError
+        The manifest fails its schema check or a part is malformed.
+    """
     from .capture.anchors import Anchors
     from .capture.camera import camera_from_dict
     from .capture.keyframes import KeyFrames
@@ -262,7 +289,6 @@ def load_project(path, *, video=None):
     from .project import Project, _file_checksum
 
     path = Path(path)
-    manifest, arrays = load_project_file(path)
     name = path.name
     _check_manifest(manifest, arrays, name)
     ref = manifest["video"]
@@ -300,8 +326,9 @@ def load_project(path, *, video=None):
         name=manifest.get("name", "project"),
     )
     if len(project.video) != ref["n_frames"]:
-        raise ValueError(
-            f"the video has {len(project.video)} frames, the project expects {ref['n_frames']}"
+        raise ProjectFileError(
+            f"{name}: the video has {len(project.video)} frames, the project expects "
+            f"{ref['n_frames']}"
         )
     for i, meta in enumerate(manifest["tracks"]):
         with _part(name, f"contour track {i}"):

@@ -12,8 +12,9 @@ next save of the same target removes such orphans, and only them:
   writer (locks die with their process), so it is an orphan; where locks are
   unavailable (Windows), a file counts as an orphan after
   :data:`STALE_AFTER_S` seconds.
-* the hard-link staging file of a backup (``.<name>.bak.<8>.tmp``) lives for
-  microseconds and is not locked: it is removed after :data:`STALE_AFTER_S`.
+* the staging file of a backup (``.<name>.bak.<8>.tmp``, a hard link to the
+  file being replaced) is covered by the same rule: the save locks that inode
+  before it makes the link.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ try:  # POSIX
 except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
-__all__ = ["STALE_AFTER_S", "locked_temp", "remove_stale_temps", "temp_pattern"]
+__all__ = ["STALE_AFTER_S", "lock_file", "locked_temp", "remove_stale_temps", "temp_pattern"]
 
 #: Age (seconds) after which an unlocked temporary file counts as an orphan.
 STALE_AFTER_S = 600.0
@@ -54,6 +55,18 @@ def locked_temp(folder: Path, name: str) -> tuple[int, Path]:
         except OSError:  # pragma: no cover - a brand-new file cannot be locked by others
             pass
     return fd, Path(tmp)
+
+
+def lock_file(path: Path) -> int | None:
+    """Open ``path`` read-only with an exclusive lock; return the fd (close it to unlock)."""
+    if fcntl is None:
+        return None
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        pass  # someone else holds it: the lock only guards our own staging files
+    return fd
 
 
 def _orphan(path: Path, locked: bool, now: float) -> bool:
@@ -108,7 +121,7 @@ def remove_stale_temps(target: Path) -> list[Path]:
         if not (is_main or is_bak):
             continue
         p = Path(e.path)
-        if _orphan(p, locked=is_main and not is_bak, now=now):
+        if _orphan(p, locked=True, now=now):
             try:
                 p.unlink()
                 removed.append(p)

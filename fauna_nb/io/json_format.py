@@ -423,9 +423,12 @@ def skeleton_from_dict(d: Mapping, *, limit_classes: Mapping[str, type] | None =
     metadata = _decode(d.get("metadata", {}))
     if not isinstance(metadata, dict):
         raise ValueError(f"skeleton: metadata must be an object, got {type(metadata).__name__}")
+    name = d.get("name", "skeleton")
+    if not isinstance(name, str):
+        raise ValueError(f"skeleton: name must be a string, got {name!r:.60}")
     return Skeleton(
         tuple(segments),
-        name=str(d.get("name", "skeleton")),
+        name=name,
         euler_sequence=str(_require(d, "euler_sequence", "skeleton")),
         metadata=metadata,
     )

@@ -53,7 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._tempfiles import locked_temp, remove_stale_temps
+from ._tempfiles import lock_file, locked_temp, remove_stale_temps
 
 __all__ = [
     "FORMAT",
@@ -84,8 +84,15 @@ class ProjectFileVersionError(ProjectFileError):
 
 
 # ---------------------------------------------------------------------- validation
-def _check_json(value, where: str):
+def _check_json(value, where: str, depth: int = 0):
     """Validate strict-JSON content; return it with tuples as lists."""
+    from .json_format import MAX_JSON_DEPTH
+
+    if depth > MAX_JSON_DEPTH - 5:  # the container wraps the content in a few levels
+        raise ValueError(
+            f"manifest value at {where[:80]}... is nested deeper than {MAX_JSON_DEPTH - 5} "
+            "levels; such a file could not be loaded again"
+        )
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, int):
@@ -97,16 +104,16 @@ def _check_json(value, where: str):
             )
         return value
     if isinstance(value, (list, tuple)):
-        return [_check_json(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return [_check_json(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
     if isinstance(value, Mapping):
         out = {}
         for k, v in value.items():
             if not isinstance(k, str):
                 raise TypeError(f"manifest keys must be str, got {k!r} at {where}")
-            out[k] = _check_json(v, f"{where}.{k}")
+            out[k] = _check_json(v, f"{where}.{k}", depth + 1)
         return out
     if isinstance(value, np.generic):
-        return _check_json(value.item(), where)
+        return _check_json(value.item(), where, depth)
     raise TypeError(
         f"manifest value at {where} has type {type(value).__name__}; use None, bool, int, "
         "float, str, list or dict (put arrays in `arrays`)"
@@ -251,16 +258,24 @@ def _keep_backup(p: Path) -> None:
     fd, tmp_name = tempfile.mkstemp(prefix=f".{bak.name}.", suffix=".tmp", dir=p.parent)
     os.close(fd)
     tmp = Path(tmp_name)
+    # lock the current file's inode first: the staging link shares it, so a concurrent
+    # save's clean-up sees the staging file as in use (see fauna_nb.io._tempfiles)
+    lock_fd = lock_file(p)
     try:
         tmp.unlink()
         try:
             os.link(p, tmp)  # cheap and exact; falls back to a copy where links are unsupported
         except OSError:
             shutil.copy2(p, tmp)
+            os.close(lock_fd)
+            lock_fd = lock_file(tmp)
         os.replace(tmp, bak)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        if lock_fd is not None:
+            os.close(lock_fd)
 
 
 # ---------------------------------------------------------------------- load

@@ -306,3 +306,80 @@ def test_no_temp_files_after_success(tmp_path):
         save_project_file(tmp_path / "p.fauna", {"i": i}, {"a": np.arange(i)}, overwrite=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.fauna", "p.fauna.bak"]
     assert not any(name.startswith(".") for name in os.listdir(tmp_path))
+
+
+# ---------------------------------------------------------------------- orphans of killed saves
+_KILLED_SAVE = r"""
+import os, sys, time
+import numpy as np
+from fauna_nb.io.project_file import save_project_file
+
+target = sys.argv[1]
+def stall(*a, **k):  # the save has written and verified its temporary file: stop here
+    print("ready", flush=True)
+    time.sleep(600)
+os.replace = stall
+save_project_file(target, {"round": 2}, {"a": np.arange(100000.0)}, overwrite=True)
+"""
+
+
+def test_sigkilled_save_orphan_is_removed_by_the_next_save(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    target = tmp_path / "p.fauna"
+    save_project_file(target, {"round": 1}, {"a": np.arange(3.0)})
+    before = target.read_bytes()
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_SAVE, str(target)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        live = sorted(p for p in tmp_path.iterdir() if p.name.endswith(".tmp"))
+        # stalled in os.replace: the backup's staging link and the new file's temporary file
+        bak = [p for p in live if p.name.startswith(".p.fauna.bak.")]
+        new = [p for p in live if p not in bak]
+        assert len(bak) == 1 and len(new) == 1 and new[0].stat().st_size > 100000
+        # while its writer lives, another save leaves the temporary file alone
+        save_project_file(tmp_path / "other.fauna", {}, {})
+        save_project_file(target, {"round": 1.5}, {}, overwrite=True)
+        assert all(p.exists() for p in live)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert all(p.exists() for p in live)  # the killed save's orphans
+    assert load_project_file(target)[0] == {"round": 1.5}  # nothing lost
+    user = [tmp_path / n for n in (".p.fauna.tmp", "p.fauna.abcdefgh.tmp", ".p.fauna.mine.tmp",
+                                   ".q.fauna.abcdefgh.tmp")]
+    for u in user:
+        u.write_text("the user's")
+    save_project_file(target, {"round": 3}, {"a": np.arange(4.0)}, overwrite=True)
+    assert not any(p.exists() for p in live)
+    assert all(u.read_text() == "the user's" for u in user)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")) == sorted(
+        u.name for u in user)
+    assert load_project_file(target)[0] == {"round": 3}
+    assert before  # the first version went to .bak and was then replaced by later saves
+
+
+def test_text_writers_remove_orphans(tmp_path):
+    """BVH and JSON saves (atomic text writes) remove a simulated orphan of their own target."""
+    from fauna_nb.io import save_skeleton
+    from fauna_nb.io._tempfiles import locked_temp
+    from fauna_nb.model import Segment, Skeleton
+
+    sk = Skeleton([Segment("a", None, length=1.0)])
+    target = tmp_path / "s.json"
+    fd, orphan = locked_temp(tmp_path, target.name)
+    os.close(fd)  # its writer is gone
+    fd2, live = locked_temp(tmp_path, target.name)  # a writer still at work
+    try:
+        save_skeleton(target, sk)
+        assert not orphan.exists() and live.exists()
+    finally:
+        os.close(fd2)
+        live.unlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]

@@ -34,11 +34,27 @@ def _pair(text: str) -> tuple[float, float]:
     return a, b
 
 
-def _mapping(text: str) -> tuple[str, str]:
+def _mapping(text: str) -> list[tuple[str, str]]:
+    """``PART=SEGMENT``, or a preset name of :mod:`fauna_nb.io.keypoint_maps` (all its pairs)."""
     if "=" not in text:
-        raise argparse.ArgumentTypeError(f"expected BODYPART=SEGMENT, got {text!r}")
+        from fauna_nb.io.keypoint_maps import PRESETS, segment_map
+
+        try:
+            return list(segment_map(text).items())
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected BODYPART=SEGMENT or a preset ({', '.join(sorted(PRESETS))}), "
+                f"got {text!r}"
+            ) from None
     a, b = text.split("=", 1)
-    return a.strip(), b.strip()
+    return [(a.strip(), b.strip())]
+
+
+class _ExtendMap(argparse.Action):
+    """``--map`` values in order: a preset's pairs, then explicit pairs that override them."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, [*(getattr(namespace, self.dest) or []), *values])
 
 
 def _add_pull(sub) -> None:
@@ -63,8 +79,10 @@ def _add_pull(sub) -> None:
     p.add_argument("--method", choices=("torque", "lsq"), default="torque")
     p.add_argument("--likelihood", type=float, default=0.6,
                    help="keypoints below this likelihood are missing (default 0.6)")
-    p.add_argument("--map", type=_mapping, action="append", default=[], metavar="PART=SEGMENT",
-                   help="anchor bodypart PART to SEGMENT (repeatable); default: same name")
+    p.add_argument("--map", type=_mapping, action=_ExtendMap, default=[], metavar="PART=SEGMENT",
+                   help="anchor bodypart PART to SEGMENT (repeatable); or a preset name, "
+                        "horse10 or superanimal_quadruped, mapping those keypoint sets to the "
+                        "horse model's segments; default: same name")
     p.add_argument("--bvh-scale", type=float, default=1.0,
                    help="model length units per BVH file unit, for reading and writing "
                         "(default 1: file units; e.g. 0.05644 for CMU files in metres)")

@@ -317,14 +317,15 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
         camera = camera_from_dict(manifest["camera"])
     with _part(name, "the preprocessing pipeline"):
         pipeline = Pipeline.from_dict(manifest["pipeline"])
-    project = Project(
-        video,
-        skeleton=skeleton,
-        camera=camera,
-        pipeline=pipeline,
-        fps=ref.get("fps"),
-        name=manifest.get("name", "project"),
-    )
+    with _part(name, "the project (pipeline, skeleton, camera and video settings)"):
+        project = Project(
+            video,
+            skeleton=skeleton,
+            camera=camera,
+            pipeline=pipeline,
+            fps=ref.get("fps"),
+            name=manifest.get("name", "project"),
+        )
     if len(project.video) != ref["n_frames"]:
         raise ProjectFileError(
             f"{name}: the video has {len(project.video)} frames, the project expects "

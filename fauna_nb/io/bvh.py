@@ -506,7 +506,7 @@ def _frame_from_direction(z: np.ndarray) -> np.ndarray:
     ref = np.array([0.0, 0.0, 1.0]) if ax[0] > max(ax[1], ax[2]) else np.array([1.0, 0.0, 0.0])
     x = ref - np.dot(ref, z) * z
     x /= np.linalg.norm(x)
-    y = np.cross(z, x)
+    y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
     return np.stack([x, y, z], axis=1)
 
 

@@ -42,14 +42,15 @@ def temp_pattern(name: str, *, backup: bool = False) -> re.Pattern:
     return re.compile(rf"\.{re.escape(name)}{mid}\.[A-Za-z0-9_]{{8}}\.tmp")
 
 
-def locked_temp(folder: Path, name: str) -> tuple[int, Path]:
+def locked_temp(folder: Path, name: str, *, lock: bool = True) -> tuple[int, Path]:
     """Create ``.<name>.XXXXXXXX.tmp`` in ``folder``, exclusively locked; return (fd, path).
 
     The lock lasts until ``fd`` is closed: close it only after the file was
-    moved over the target (or removed).
+    moved over the target (or removed). ``lock=False`` for files that a
+    library locks itself while writing them (HDF5 does).
     """
     fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
-    if fcntl is not None:
+    if fcntl is not None and lock:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:  # pragma: no cover - a brand-new file cannot be locked by others

@@ -473,6 +473,10 @@ def write_dlc(
     overwrite : bool
         Refuse to replace an existing file when False.
 
+    The file is written atomically (a temporary file in the same folder,
+    then :func:`os.replace`); a killed save's temporary file is removed by
+    the next save of the same file.
+
     Returns
     -------
     pathlib.Path
@@ -515,12 +519,25 @@ def write_dlc(
     df = _tracks_dataframe(tracks, include_likelihood)
     p.parent.mkdir(parents=True, exist_ok=True)
     if kind == "csv":
-        df.to_csv(p)
-    else:
+        from .json_format import _atomic_write_text
+
+        buf = io.StringIO()
+        df.to_csv(buf)
+        return _atomic_write_text(p, buf.getvalue())
+    from ._tempfiles import locked_temp, remove_stale_temps
+
+    remove_stale_temps(p)
+    fd, tmp = locked_temp(p.parent, p.name, lock=False)  # HDF5 locks the file while writing
+    os.close(fd)
+    try:
         try:
-            df.to_hdf(p, key=_DEFAULT_KEY, mode="w")
+            df.to_hdf(tmp, key=_DEFAULT_KEY, mode="w")
         except ImportError as exc:
             raise ImportError("writing DLC .h5 files needs the 'tables' package") from exc
+        os.replace(tmp, p)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return p
 
 

@@ -38,7 +38,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["mot_columns_from_dataframe", "write_mot", "write_trc"]
+from .json_format import _atomic_write_text
+
+__all__ = [
+    "OpenSimFormatError",
+    "mot_columns_from_dataframe",
+    "read_mot",
+    "read_trc",
+    "write_mot",
+    "write_trc",
+]
 
 _UNIT_SCALE = {"m": 1.0, "mm": 1000.0, "cm": 100.0}
 
@@ -142,8 +151,7 @@ def write_trc(
         row = [str(first_frame + f), f"{f / fps:.6f}"] + [_fmt(v) for v in vals[f].ravel()]
         lines.append("\t".join(row))
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return p
+    return _atomic_write_text(p, "\n".join(lines) + "\n")
 
 
 def mot_columns_from_dataframe(df: pd.DataFrame, *, include_translation: bool = True,
@@ -261,5 +269,152 @@ def write_mot(
     for t, row in zip(time, values, strict=True):
         lines.append("\t".join([f"{t:.6f}"] + [_fmt(v) for v in row]))
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return p
+    return _atomic_write_text(p, "\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------------- reading
+class OpenSimFormatError(ValueError):
+    """A TRC or MOT file is malformed; the message names the file, line and expectation."""
+
+
+def _text_lines(path, suffix: str) -> tuple[Path, list[str]]:
+    p = _check_path(path, suffix)
+    if not p.is_file():
+        raise FileNotFoundError(f"no {suffix} file at {p}")
+    raw = p.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise OpenSimFormatError(
+            f"{p.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
+        ) from None
+    if text and not text.endswith(("\n", "\r")):
+        raise OpenSimFormatError(
+            f"{p.name}: the last line does not end with a newline: the file may be cut inside "
+            "its last number (add the newline if the file is complete)"
+        )
+    return p, text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+
+
+def _row(p: Path, line: str, k: int, n: int, what: str) -> np.ndarray:
+    cells = line.rstrip("\n").split("\t")
+    if len(cells) != n:
+        raise OpenSimFormatError(
+            f"{p.name} line {k}: {what}: expected {n} values, got {len(cells)}"
+        )
+    try:
+        v = np.array([float(c) if c.strip() else np.nan for c in cells])
+    except ValueError:
+        raise OpenSimFormatError(f"{p.name} line {k}: {what}: non-numeric value") from None
+    if np.any(np.isinf(v)):
+        raise OpenSimFormatError(f"{p.name} line {k}: {what}: infinite value")
+    return v
+
+
+def read_trc(path) -> tuple[list[str], np.ndarray, np.ndarray, float]:
+    """Read a ``.trc`` marker file (as written by :func:`write_trc`, or by OpenSim tools).
+
+    Returns
+    -------
+    markers : list of str
+    positions : ndarray, shape (n_frames, n_markers, 3)
+        Metres (converted from the file's ``Units``); NaN where missing.
+    time : ndarray, shape (n_frames,)
+        Seconds, the file's Time column.
+    fps : float
+        ``DataRate``.
+
+    Raises
+    ------
+    OpenSimFormatError
+        Malformed header, unknown units, wrong number of values, non-numeric
+        data, fewer or more rows than ``NumFrames``, a cut last line.
+    """
+    p, lines = _text_lines(path, ".trc")
+    if len(lines) < 5 or not lines[0].startswith("PathFileType"):
+        raise OpenSimFormatError(f"{p.name} line 1: expected 'PathFileType' (a TRC file)")
+    keys = lines[1].split("\t")
+    vals = lines[2].split("\t")
+    if len(keys) != len(vals) or "DataRate" not in keys or "NumMarkers" not in keys:
+        raise OpenSimFormatError(
+            f"{p.name} lines 2-3: expected the DataRate ... NumMarkers ... header and its values"
+        )
+    head = dict(zip(keys, vals, strict=True))
+    try:
+        fps = float(head["DataRate"])
+        n_markers = int(head["NumMarkers"])
+        n_frames = int(head.get("NumFrames", -1))
+    except ValueError:
+        raise OpenSimFormatError(f"{p.name} line 3: DataRate, NumFrames and NumMarkers must be "
+                                 "numbers") from None
+    if not (np.isfinite(fps) and fps > 0) or n_markers < 1:
+        raise OpenSimFormatError(f"{p.name} line 3: DataRate must be > 0 and NumMarkers >= 1")
+    units = head.get("Units", "m").strip()
+    if units not in _UNIT_SCALE:
+        raise OpenSimFormatError(f"{p.name} line 3: unknown Units {units!r} (m, cm or mm)")
+    names_row = lines[3].split("\t")
+    markers = [c.strip() for c in names_row[2:] if c.strip()]
+    if names_row[:2] != ["Frame#", "Time"] or len(markers) != n_markers:
+        raise OpenSimFormatError(
+            f"{p.name} line 4: expected 'Frame#', 'Time' and {n_markers} marker names"
+        )
+    data = [(k + 1, ln) for k, ln in enumerate(lines[5:], start=5) if ln.strip()]
+    if n_frames >= 0 and len(data) != n_frames:
+        raise OpenSimFormatError(
+            f"{p.name}: NumFrames says {n_frames} but {len(data)} data rows follow"
+        )
+    width = 2 + 3 * n_markers
+    rows = [_row(p, ln, k, width, "data row") for k, ln in data]
+    arr = np.array(rows).reshape(len(rows), width) if rows else np.zeros((0, width))
+    xyz = arr[:, 2:].reshape(len(rows), n_markers, 3) / _UNIT_SCALE[units]
+    return markers, xyz, arr[:, 1].copy(), fps
+
+
+def read_mot(path) -> tuple[list[str], np.ndarray, np.ndarray, dict]:
+    """Read an OpenSim Storage ``.mot`` file (version 1).
+
+    Returns
+    -------
+    columns : list of str
+        Column names after ``time``.
+    time : ndarray, shape (n_rows,)
+    values : ndarray, shape (n_rows, n_columns)
+        As stored (degrees when the header says ``inDegrees=yes``).
+    header : dict
+        The ``key=value`` header lines (``nRows``, ``inDegrees`` ...) and
+        ``"name"`` (the first line).
+
+    Raises
+    ------
+    OpenSimFormatError
+        No ``endheader``, counts that disagree with ``nRows``/``nColumns``,
+        wrong number of values, non-numeric data, a cut last line.
+    """
+    p, lines = _text_lines(path, ".mot")
+    try:
+        end = next(k for k, ln in enumerate(lines) if ln.strip() == "endheader")
+    except StopIteration:
+        raise OpenSimFormatError(f"{p.name}: no 'endheader' line (not an OpenSim .mot)") from None
+    header: dict = {"name": lines[0].strip() if end > 0 else ""}
+    for ln in lines[1:end]:
+        if "=" in ln:
+            k, _, v = ln.partition("=")
+            header[k.strip()] = v.strip()
+    if end + 1 >= len(lines):
+        raise OpenSimFormatError(f"{p.name} line {end + 2}: expected the column names")
+    names = lines[end + 1].split("\t")
+    if not names or names[0].strip() != "time":
+        raise OpenSimFormatError(f"{p.name} line {end + 2}: the first column must be 'time'")
+    data = [(k + 1, ln) for k, ln in enumerate(lines[end + 2 :], start=end + 2) if ln.strip()]
+    rows = [_row(p, ln, k, len(names), "data row") for k, ln in data]
+    for key, got in (("nRows", len(rows)), ("nColumns", len(names))):
+        if key in header:
+            try:
+                want = int(header[key])
+            except ValueError:
+                raise OpenSimFormatError(f"{p.name}: {key}={header[key]!r} is not an integer")\
+                    from None
+            if want != got:
+                raise OpenSimFormatError(f"{p.name}: {key}={want} but the file has {got}")
+    arr = np.array(rows).reshape(len(rows), len(names)) if rows else np.zeros((0, len(names)))
+    return [c.strip() for c in names[1:]], arr[:, 0].copy(), arr[:, 1:].copy(), header

@@ -261,3 +261,30 @@ def test_atomic_overwrite(tmp_path):
     with pytest.raises(FileNotFoundError):
         save_skeleton(tmp_path / "missing" / "sk.json", random_skeleton())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sk.json"]
+
+
+def test_file_errors_are_json_format_errors_naming_the_file(tmp_path):
+    from fauna_nb.io.json_format import JSONFormatError
+
+    sk = Skeleton([Segment("a", None, length=1.0), Segment("b", "a", (0, 0, 1.0))])
+    p = save_skeleton(tmp_path / "sk.json", sk)
+    doc = json.loads(p.read_text())
+    del doc["segments"][1]["parent"]
+    p.write_text(json.dumps(doc))
+    with pytest.raises(JSONFormatError, match=r"sk\.json: .*missing key 'parent'"):
+        load_skeleton(p)
+    p.write_bytes(b'{"format": "fauna_nb.skeleton", "name": "\xff"}')
+    with pytest.raises(JSONFormatError, match=r"sk\.json: not UTF-8"):
+        load_skeleton(p)
+    p.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(JSONFormatError, match=r"sk\.json: JSON nested 100000 levels deep"):
+        load_skeleton(p)
+    doc = json.loads(save_skeleton(tmp_path / "ok.json", sk).read_text())
+    doc["name"] = None
+    p.write_text(json.dumps(doc))
+    with pytest.raises(JSONFormatError, match="name must be a string"):
+        load_skeleton(p)
+    m = save_motion(tmp_path / "m.json", Motion.rest(sk, 2), sk)
+    m.write_text(m.read_text().replace('"fps"', '"fp"'))
+    with pytest.raises(JSONFormatError, match=r"m\.json: motion: missing key 'fps'"):
+        load_motion(m, sk)

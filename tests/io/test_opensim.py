@@ -102,3 +102,54 @@ def test_mot_from_radians_table_and_array(tmp_path, table):
     assert lines[0] == "trial" and lines[3] == "nColumns=3"
     with pytest.raises(ValueError, match="whitespace"):
         write_mot(tmp_path / "c.mot", np.ones((3, 1)), ["a b"], fps=10)
+
+
+# ---------------------------------------------------------------------------- reading back
+def test_trc_and_mot_read_back(tmp_path, table):
+    from fauna_nb.io.opensim import read_mot, read_trc
+
+    p = write_trc(tmp_path / "walk.trc", table, markers=["knee", "toe"], units="mm")
+    markers, xyz, time, fps = read_trc(p)
+    assert markers == ["knee", "toe"] and fps == 50
+    want = np.stack([table[[(m, "position", c) for c in "xyz"]].to_numpy() for m in markers], 1)
+    np.testing.assert_allclose(xyz, want, atol=1e-6)
+    np.testing.assert_allclose(time, np.arange(25) / 50, atol=1e-6)
+    q = write_mot(tmp_path / "walk.mot", table)
+    cols, t, vals, head = read_mot(q)
+    assert head["inDegrees"] == "yes" and len(cols) == vals.shape[1] and len(t) == 25
+
+
+@pytest.mark.parametrize(
+    "edit, pattern",
+    [
+        (lambda t: t[: t.rfind("\t")], r"walk\.trc: the last line does not end"),
+        (lambda t: t.replace("PathFileType", "Path"), r"walk\.trc line 1: expected"),
+        (lambda t: t.replace("\tmm\t", "\tinch\t"), r"walk\.trc line 3: unknown Units"),
+        (lambda t: "\n".join(t.split("\n")[:-3]) + "\n", r"NumFrames says 25 but 23"),
+        (lambda t: t[: t.rfind("\t")] + "\tx\n", r"walk\.trc line 31: data row: non-numeric"),
+        (lambda t: t.replace("Frame#", "Frame"), r"walk\.trc line 4: expected 'Frame#'"),
+    ],
+)
+def test_malformed_trc(tmp_path, table, edit, pattern):
+    from fauna_nb.io.opensim import OpenSimFormatError, read_trc
+
+    p = write_trc(tmp_path / "walk.trc", table, markers=["knee", "toe"], units="mm")
+    p.write_text(edit(p.read_text()))
+    with pytest.raises(OpenSimFormatError, match=pattern):
+        read_trc(p)
+
+
+def test_malformed_mot_and_bytes(tmp_path, table):
+    from fauna_nb.io.opensim import OpenSimFormatError, read_mot
+
+    q = write_mot(tmp_path / "walk.mot", table)
+    text = q.read_text()
+    q.write_text(text.replace("endheader", "end"))
+    with pytest.raises(OpenSimFormatError, match=r"walk\.mot: no 'endheader'"):
+        read_mot(q)
+    q.write_text(text.replace("nRows=25", "nRows=26"))
+    with pytest.raises(OpenSimFormatError, match=r"nRows=26 but the file has 25"):
+        read_mot(q)
+    q.write_bytes(text.encode().replace(b"time", b"t\xffme", 1))
+    with pytest.raises(OpenSimFormatError, match=r"walk\.mot: not UTF-8"):
+        read_mot(q)

@@ -3,14 +3,16 @@ CSV/Parquet motion tables and the project-file container."""
 
 from .bvh import (
     CMU_SCALE,
+    BVHError,
     read_bvh,
     read_bvh_skeleton,
     rebase_motion,
     world_rest_orientations,
     write_bvh,
 )
-from .dlc import DLCTracks, project_to_dlc, read_dlc, write_dlc
+from .dlc import DLCFormatError, DLCTracks, project_to_dlc, read_dlc, write_dlc
 from .json_format import (
+    JSONFormatError,
     load_motion,
     load_skeleton,
     motion_from_dict,
@@ -20,7 +22,15 @@ from .json_format import (
     skeleton_from_dict,
     skeleton_to_dict,
 )
-from .opensim import mot_columns_from_dataframe, write_mot, write_trc
+from .keypoint_maps import keypoint_map, keypoint_points, segment_map
+from .opensim import (
+    OpenSimFormatError,
+    mot_columns_from_dataframe,
+    read_mot,
+    read_trc,
+    write_mot,
+    write_trc,
+)
 from .project_file import (
     Autosaver,
     ProjectFileError,
@@ -34,10 +44,16 @@ from .tables import read_table, write_table
 __all__ = [
     "CMU_SCALE",
     "Autosaver",
+    "BVHError",
+    "DLCFormatError",
     "DLCTracks",
+    "JSONFormatError",
+    "OpenSimFormatError",
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",
+    "keypoint_map",
+    "keypoint_points",
     "load_motion",
     "load_project_file",
     "load_skeleton",
@@ -48,11 +64,14 @@ __all__ = [
     "read_bvh",
     "read_bvh_skeleton",
     "read_dlc",
+    "read_mot",
     "read_table",
+    "read_trc",
     "rebase_motion",
     "save_motion",
     "save_project_file",
     "save_skeleton",
+    "segment_map",
     "skeleton_from_dict",
     "skeleton_to_dict",
     "world_rest_orientations",

@@ -10,14 +10,47 @@ of channel values per frame (rotations in degrees).
 
 BVH semantics used here
 -----------------------
-The world transform of a joint is ``G_i = G_parent @ T(offset_i + p_i) @ R_i``
-where ``p_i`` is the joint's position channels (zero if it has none) and
-``R_i`` the product of its rotation channels in the order listed, each an
+The world transform of a joint is ``G_i = G_parent @ T(t_i) @ R_i`` where
+``R_i`` is the product of its rotation channels in the order listed, each an
 elementary rotation about the joint's own (already rotated) axis, i.e. an
-intrinsic sequence: ``Zrotation Yrotation Xrotation`` is ``Rz @ Ry @ Rx``.
-At rest (all channels zero) every joint frame is parallel to the world.
-Position channels are taken as a translation in the parent's frame whatever
-their place in the channel list (the usual reading of the format).
+intrinsic sequence: ``Zrotation Yrotation Xrotation`` is ``Rz @ Ry @ Rx``, and
+``t_i`` is the joint's position in its parent's frame: its position channels
+where it has any (absent axes 0), else its ``OFFSET``. Position channels
+*replace* the OFFSET, whatever their place in the channel list, as Blender's
+importer and three.js's BVHLoader read them (fauna_nb 0.1.0 added them to
+the OFFSET, which put a root with a non-zero OFFSET twice as far from the
+origin). At rest (all rotations zero) every joint frame is parallel to the
+world.
+
+Position channels on joints
+---------------------------
+Many exporters (Bandai-Namco, Mixamo, MotionBuilder) give every joint six
+channels. A fauna_nb motion translates only the root, so :func:`read_bvh`
+reads them as follows (a channel is *constant* if it varies by at most
+``1e-6`` of the skeleton's size over the take):
+
+* **the root**: its channels are its world position, ``root_translation =
+  scale * (p_root - OFFSET_root)`` (the skeleton's rest pose keeps the root
+  at its OFFSET, as Blender's rest pose does);
+* **constant channels on other joints** are the joint's rest position: the
+  segment's rest translation is the channel value (recorded as
+  ``joints[name]["position"]`` beside the file's ``"offset"``), so nothing is
+  lost and the writer puts both back;
+* **the whole-body carrier**: when exactly one non-root joint has varying
+  position channels, it is the root's only child and the root itself stays
+  put (Bandai files: a static ``reference`` root, ``Hips`` carrying the
+  walk), its translation becomes the root translation
+  ``scale * (c0 + R_root (p_child - OFFSET_child) - OFFSET_root)`` where
+  ``c0`` is the root's (constant) position. ``metadata["bvh"]`` records
+  ``"translation_joint"`` and ``"root_position"``; :func:`write_bvh` puts the
+  translation back on that joint and the root back at ``c0``. The root
+  segment's own position then moves with the body (it has no length in such
+  files);
+* **any other varying joint translation** is refused with a
+  :class:`BVHError` naming the joints, their lines, how much they vary and
+  the file (fauna_nb motions have no per-joint translations); with
+  ``joint_positions="ignore"`` they are dropped (the joint sits at its
+  OFFSET; recorded in ``"dropped_position_channels"``).
 
 Conversion to fauna_nb frames
 -----------------------------
@@ -73,9 +106,18 @@ Metadata layout
      "joints": {name: {"channels": [str, ...],   # file order, canonical spelling
                        "offset": [x, y, z],      # file units, as read
                        "alignment": [[...] * 3], # A_i, 3 x 3 nested lists
-                       "end_site": bool},
+                       "end_site": bool,
+                       "position": [x, y, z]},   # only for constant position channels
                 ...},
+     "translation_joint": str,          # only when a child of the root carried the travel
+     "root_position": [x, y, z],        # the (static) root's position then, file units
      "dropped_position_channels": {name: [str, ...]}}  # only with joint_positions="ignore"
+
+Errors
+------
+A malformed file raises :class:`BVHError` (a ``ValueError``) whose message
+starts with the file name and gives the line and what was expected. Bytes
+that are not UTF-8 are read as Latin-1 (numbers and keywords are ASCII).
 
 :func:`write_bvh` writes any skeleton. It recomputes the alignments from the
 skeleton's rest rotations (``A_i = A_parent @ Rest_i``, which reproduces the
@@ -754,9 +796,12 @@ def read_bvh(
     name : str, optional
         Skeleton name; default the file's stem.
     joint_positions : {"error", "ignore"}
-        What to do with position channels on non-root joints: raise a
-        ``ValueError`` (default), or drop them (the joint stays at its
-        offset; the dropped channel names are recorded in the metadata).
+        What to do with *varying* position channels on non-root joints that
+        are not the whole-body carrier (see "Position channels on joints" in
+        the module docstring): raise a :class:`BVHError` (default), or drop
+        them (the joint stays at its OFFSET; the dropped channel names are
+        recorded in the metadata). Constant ones and the carrier are always
+        read.
 
     Returns
     -------
@@ -772,11 +817,12 @@ def read_bvh(
 
     Raises
     ------
-    ValueError
-        Malformed file, with the offending line number: truncated file,
-        missing HIERARCHY or MOTION, mismatched braces, unknown channel name,
-        wrong number of values in a frame line, non-numeric data, bad
-        ``Frames`` or ``Frame Time``.
+    BVHError
+        (a ``ValueError``) Malformed file, with its name and the offending
+        line: truncated file, missing HIERARCHY or MOTION, mismatched braces,
+        unknown channel name, wrong number of values in a frame line,
+        non-numeric or overflowing data, bad ``Frames`` or ``Frame Time``,
+        varying joint translations (see ``joint_positions``).
     """
     src = Path(os.fspath(path))
     _check_read_args(scale, euler_sequence, joint_positions)
@@ -846,8 +892,9 @@ def read_bvh_skeleton(
 ) -> Skeleton:
     """Read only the HIERARCHY of a BVH file (the MOTION data is not parsed).
 
-    Same conversion and parameters as :func:`read_bvh`; position channels on
-    non-root joints are dropped (recorded in the metadata). The metadata's
+    Same conversion and parameters as :func:`read_bvh`. When non-root joints
+    have position channels (which set their rest positions) the frames are
+    read too, with ``joint_positions="ignore"``. The metadata's
     ``frame_time`` is that of the file (``nan`` if there is no MOTION part).
     """
     src = Path(os.fspath(path))
@@ -1079,6 +1126,11 @@ def write_bvh(
 
     Notes
     -----
+    The root's position channels hold its world position (rest translation
+    plus root translation: they replace the OFFSET when read, by fauna_nb,
+    Blender or three.js); recorded constant joint positions and a recorded
+    whole-body carrier joint (``metadata["bvh"]["translation_joint"]``) are
+    written back as they were read.
     Leaf segments that are not recorded end sites get an End Site at their
     tip, ``length`` along local z; reading the file back adds a
     ``"<name>_end"`` segment for it. Joint positions of the written file equal

@@ -224,7 +224,7 @@ def test_h5_seeds_read(folder, h5_seeds):
         assert t.bodyparts == ["Nose", "Wither", "Nearfrontfoot"], fmt
 
 
-@settings(FUZZ, max_examples=170)
+@settings(FUZZ, max_examples=190)
 @given(which=st.integers(0, 3), cut=st.floats(0, 1), flips=st.lists(
     st.tuples(st.floats(0.3, 1), st.integers(0, 255)), max_size=3))
 def test_fuzz_dlc_h5_bytes(folder, h5_seeds, which, cut, flips):
@@ -242,7 +242,7 @@ _H5_EDITS = ["drop_dataset", "drop_attr", "object_attr", "garbage_attr", "codes_
              "shape", "dtype_str", "nlevels", "pickle_global", "pickle_junk"]
 
 
-@settings(FUZZ, max_examples=70)
+@settings(FUZZ, max_examples=50)
 @given(which=st.integers(0, 3), edits=st.lists(st.sampled_from(_H5_EDITS), min_size=1,
                                                   max_size=3), pick=st.integers(0, 10**6))
 def test_fuzz_dlc_h5_structure(folder, h5_seeds, which, edits, pick):

@@ -226,9 +226,9 @@ def test_h5_seeds_read(folder, h5_seeds):
 
 @settings(FUZZ, max_examples=190)
 @given(which=st.integers(0, 3), cut=st.floats(0, 1), flips=st.lists(
-    st.tuples(st.floats(0.3, 1), st.integers(0, 255)), max_size=3))
+    st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=3))
 def test_fuzz_dlc_h5_bytes(folder, h5_seeds, which, cut, flips):
-    """Truncated and byte-flipped .h5 files (flips kept in the last 70 %: data, not superblock)."""
+    """Truncated and byte-flipped .h5 files (anywhere, the superblock included)."""
     raw = bytearray(list(h5_seeds.values())[which])
     for pos, b in flips:
         raw[int(pos * (len(raw) - 1))] = b

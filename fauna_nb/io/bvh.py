@@ -36,17 +36,18 @@ reads them as follows (a channel is *constant* if it varies by at most
   segment's rest translation is the channel value (recorded as
   ``joints[name]["position"]`` beside the file's ``"offset"``), so nothing is
   lost and the writer puts both back;
-* **the whole-body carrier**: when exactly one non-root joint has varying
-  position channels, it is the root's only child and the root itself stays
-  put (Bandai files: a static ``reference`` root, ``Hips`` carrying the
-  walk), its translation becomes the root translation
+* **the whole-body carrier**: when the root itself stays put and its only
+  child has varying position channels (Bandai files: a static ``reference``
+  root, ``Hips`` carrying the walk), that child's translation becomes the
+  root translation
   ``scale * (c0 + R_root (p_child - OFFSET_child) - OFFSET_root)`` where
   ``c0`` is the root's (constant) position. ``metadata["bvh"]`` records
   ``"translation_joint"`` and ``"root_position"``; :func:`write_bvh` puts the
   translation back on that joint and the root back at ``c0``. The root
   segment's own position then moves with the body (it has no length in such
   files);
-* **any other varying joint translation** is refused with a
+* **any other varying joint translation** (or any at all besides a moving
+  root) is refused with a
   :class:`BVHError` naming the joints, their lines, how much they vary and
   the file (fauna_nb motions have no per-joint translations); with
   ``joint_positions="ignore"`` they are dropped (the joint sits at its
@@ -675,11 +676,9 @@ def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_posit
     root_varies = 0 in pos_vals and varies(0) > tol
     carrier = None
     dropped: dict[str, list[str]] = {}
-    if len(varying) == 1 and not root_varies:
-        c = varying[0]
-        if joints[c].parent == 0 and root.children == [c]:
-            carrier = c
-            varying = []
+    if not root_varies and len(root.children) == 1 and root.children[0] in varying:
+        carrier = root.children[0]  # the static root's only child carries the body
+        varying = [i for i in varying if i != carrier]
     if varying:
         if joint_positions == "error":
             desc = ", ".join(
@@ -689,7 +688,7 @@ def _build(joints, data, frame_time, *, scale, euler_sequence, name, joint_posit
             why = (
                 "the root's position channels vary too"
                 if root_varies
-                else "only a single child of a static root can carry the body's translation"
+                else "only a static root's only child can carry the body's translation"
             )
             raise BVHError(
                 f"BVH: joints {desc} have position channels that change over time; fauna_nb "

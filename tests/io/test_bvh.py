@@ -759,3 +759,23 @@ def test_read_bvh_skeleton_uses_constant_positions(tmp_path):
     p.write_text(_bvh_text(body, values))
     full, _ = read_bvh(p)
     np.testing.assert_array_equal(read_bvh_skeleton(p).rest_matrices, full.rest_matrices)
+
+
+def test_carrier_kept_when_other_joints_vary_and_ignored(tmp_path):
+    """A second varying joint is refused; with 'ignore' it is dropped, the carrier still read."""
+    body = _biped(POS + ROT)
+    root = _joint("reference", (0, 0, 0), POS + ROT, body)
+    n = 20
+    travel = np.stack([np.linspace(0, 100, n), np.full(n, 90.0), np.zeros(n)], axis=1)
+    wobble = np.stack([np.zeros(n), 10 + np.sin(np.linspace(0, 3, n)), np.zeros(n)], axis=1)
+    values = _values(root, n, 6, constant_positions=0.0,
+                     varying={"Hips": travel, "Spine": wobble})
+    values[:, :6] = 0.0
+    p = tmp_path / "wobble.bvh"
+    p.write_text(_bvh_text(root, values))
+    with pytest.raises(BVHError, match=r"wobble\.bvh: BVH: joints 'Spine' \(line \d+, varies by "):
+        read_bvh(p)
+    sk, mo = read_bvh(p, joint_positions="ignore")
+    assert sk.metadata["bvh"]["translation_joint"] == "Hips"
+    assert sk.metadata["bvh"]["dropped_position_channels"] == {"Spine": POS}
+    np.testing.assert_allclose(joint_positions(sk, mo)[:, sk.index("Hips")], travel, atol=1e-6)

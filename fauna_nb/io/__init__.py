@@ -39,7 +39,7 @@ from .project_file import (
     load_project_file,
     save_project_file,
 )
-from .tables import read_table, write_table
+from .tables import TableFormatError, read_table, write_table
 
 __all__ = [
     "CMU_SCALE",
@@ -49,6 +49,7 @@ __all__ = [
     "DLCTracks",
     "JSONFormatError",
     "OpenSimFormatError",
+    "TableFormatError",
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["read_table", "write_table"]
+__all__ = ["TableFormatError", "read_table", "write_table"]
 
 _SEP = "|"
 _META_KEY = b"fauna_nb"
@@ -73,11 +73,17 @@ def write_table(df: pd.DataFrame, path) -> Path:
     cols = [list(c) if multi else [c] for c in df.columns]
     if any(not isinstance(x, str) for c in cols for x in c):
         raise TypeError("column names (every level) must be str")
+    from .json_format import _atomic_write_text
+
     if p.suffix.lower() == ".csv":
-        df.to_csv(p, index=True)
+        import io
+
+        buf = io.StringIO()
+        df.to_csv(buf, index=True)
         meta = {"attrs": json.loads(attrs), "nlevels": df.columns.nlevels,
                 "index_name": df.index.name, "dtypes": [str(df[c].dtype) for c in df.columns]}
-        _sidecar(p).write_text(json.dumps(meta, indent=1), encoding="utf-8")
+        _atomic_write_text(p, buf.getvalue())
+        _atomic_write_text(_sidecar(p), json.dumps(meta, indent=1))
         return p
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -91,21 +97,66 @@ def write_table(df: pd.DataFrame, path) -> Path:
             "index_name": df.index.name, "attrs": json.loads(attrs)}
     table = pa.Table.from_arrays(arrays, names=[index_name] + flat)
     table = table.replace_schema_metadata({_META_KEY: json.dumps(meta).encode("utf-8")})
-    pq.write_table(table, p)
+    from ._tempfiles import locked_temp, remove_stale_temps
+
+    remove_stale_temps(p)
+    fd, tmp = locked_temp(p.parent, p.name)
+    try:
+        with os.fdopen(os.dup(fd), "wb") as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        os.close(fd)
     return p
+
+
+class TableFormatError(ValueError):
+    """A motion-table file (CSV, its sidecar, or Parquet) is malformed; the message names it."""
 
 
 def read_table(path) -> pd.DataFrame:
     """Load a table written by :func:`write_table` (columns, index and attrs restored).
 
     A CSV without the sidecar is read with three header rows and no attrs.
+
+    Raises
+    ------
+    TableFormatError
+        (a ``ValueError``) The file or its sidecar is malformed, not UTF-8,
+        or does not match the recorded layout.
+    FileNotFoundError
+        No file at ``path``.
     """
     p = _check_path(path)
     if not p.is_file():
         raise FileNotFoundError(f"no table at {p}")
+    try:
+        return _read_table(p)
+    except TableFormatError:
+        raise
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError,
+            OSError) as exc:
+        if isinstance(exc, (FileNotFoundError, PermissionError)):
+            raise
+        raise TableFormatError(
+            f"{p.name}: not a readable motion table ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _read_table(p: Path) -> pd.DataFrame:
     if p.suffix.lower() == ".csv":
         side = _sidecar(p)
-        meta = json.loads(side.read_text(encoding="utf-8")) if side.is_file() else {}
+        from .json_format import loads_limited
+
+        meta = (loads_limited(side.read_text(encoding="utf-8"), side.name,
+                              error=TableFormatError) if side.is_file() else {})
+        if not isinstance(meta, dict):
+            raise TableFormatError(f"{side.name}: expected a JSON object")
         nlev = int(meta.get("nlevels", 3))
         extra = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
         df = pd.read_csv(p, header=list(range(nlev)) if nlev > 1 else 0, index_col=0, **extra)

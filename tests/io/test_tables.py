@@ -70,3 +70,21 @@ def test_validation(tmp_path, table):
         write_table(bad, tmp_path / "m.csv")
     with pytest.raises(FileNotFoundError):
         read_table(tmp_path / "none.csv")
+
+
+def test_malformed_tables_give_table_format_error(tmp_path):
+    from fauna_nb.io.tables import TableFormatError
+
+    df = pd.DataFrame({"a": [1.0, 2.0]})
+    p = write_table(df, tmp_path / "t.csv")
+    side = next(q for q in tmp_path.iterdir() if q.name != "t.csv")
+    side.write_text("[" * 500 + "]" * 500)
+    with pytest.raises(TableFormatError, match=r"nested 500 levels deep"):
+        read_table(p)
+    side.write_text('{"nlevels": 9}')
+    with pytest.raises(TableFormatError, match=r"t\.csv: not a readable motion table"):
+        read_table(p)
+    q = tmp_path / "junk.parquet"
+    q.write_bytes(b"PAR1 not really")
+    with pytest.raises(TableFormatError, match=r"junk\.parquet: not a readable motion table"):
+        read_table(q)

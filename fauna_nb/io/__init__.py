@@ -4,6 +4,7 @@ project-file container."""
 
 from .bvh import (
     CMU_SCALE,
+    BVHError,
     read_bvh,
     read_bvh_skeleton,
     rebase_motion,
@@ -11,8 +12,9 @@ from .bvh import (
     write_bvh,
 )
 from .c3d import C3DError, read_c3d
-from .dlc import DLCTracks, project_to_dlc, read_dlc, write_dlc
+from .dlc import DLCFormatError, DLCTracks, project_to_dlc, read_dlc, write_dlc
 from .json_format import (
+    JSONFormatError,
     load_motion,
     load_skeleton,
     motion_from_dict,
@@ -22,8 +24,16 @@ from .json_format import (
     skeleton_from_dict,
     skeleton_to_dict,
 )
+from .keypoint_maps import keypoint_map, keypoint_points, segment_map
 from .movement_interop import from_movement, points_from_movement, to_movement
-from .opensim import mot_columns_from_dataframe, write_mot, write_trc
+from .opensim import (
+    OpenSimFormatError,
+    mot_columns_from_dataframe,
+    read_mot,
+    read_trc,
+    write_mot,
+    write_trc,
+)
 from .project_file import (
     Autosaver,
     ProjectFileError,
@@ -32,17 +42,24 @@ from .project_file import (
     load_project_file,
     save_project_file,
 )
-from .tables import read_table, write_table
+from .tables import TableFormatError, read_table, write_table
 
 __all__ = [
     "CMU_SCALE",
     "Autosaver",
     "C3DError",
+    "BVHError",
+    "DLCFormatError",
     "DLCTracks",
+    "JSONFormatError",
+    "OpenSimFormatError",
+    "TableFormatError",
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",
     "from_movement",
+    "keypoint_map",
+    "keypoint_points",
     "load_motion",
     "load_project_file",
     "load_skeleton",
@@ -55,11 +72,14 @@ __all__ = [
     "read_bvh_skeleton",
     "read_c3d",
     "read_dlc",
+    "read_mot",
     "read_table",
+    "read_trc",
     "rebase_motion",
     "save_motion",
     "save_project_file",
     "save_skeleton",
+    "segment_map",
     "skeleton_from_dict",
     "skeleton_to_dict",
     "to_movement",

@@ -18,7 +18,6 @@ callbacks) lives in :attr:`Project.view`.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -29,6 +28,7 @@ import numpy as np
 from .capture.camera import Camera, OrthographicCamera
 from .contours import ContourTrack
 from .contours.track import FrameStatus
+from .io.project_file import file_checksum
 from .model.kinematics import forward_kinematics
 from .model.motion import Motion, Pose
 from .model.skeleton import Skeleton
@@ -69,26 +69,6 @@ class ViewState:
     errors: list = field(default_factory=list)
 
 
-def _file_checksum(path: Path, chunk: int = 1 << 20) -> str:
-    """SHA-256 of the first and last MiB of a file plus its size (fast for large videos).
-
-    For a folder (an image sequence) it hashes the sorted names and sizes of
-    its files instead.
-    """
-    path = Path(path)
-    if path.is_dir():
-        h = hashlib.sha256()
-        for f in sorted(p for p in path.iterdir() if p.is_file()):
-            h.update(f"{f.name}:{f.stat().st_size};".encode())
-        return "sha256-listing:" + h.hexdigest()
-    size = path.stat().st_size
-    h = hashlib.sha256(str(size).encode())
-    with open(path, "rb") as f:
-        h.update(f.read(chunk))
-        if size > 2 * chunk:
-            f.seek(size - chunk)
-            h.update(f.read(chunk))
-    return "sha256-ends:" + h.hexdigest()
 
 
 class Project:
@@ -764,7 +744,7 @@ class Project:
         if v.path is not None:
             p = Path(v.path)
             ref["path"] = str(p)
-            ref["checksum"] = _file_checksum(p)
+            ref["checksum"] = file_checksum(p)
         return ref
 
     def save(self, path, *, overwrite: bool = False) -> Path:
@@ -778,7 +758,7 @@ class Project:
         """Load a project file; ``video`` overrides the recorded video path."""
         from .project_io import load_project
 
-        return load_project(path, video=video)
+        return load_project(path, video=video, project_class=cls)
 
     def autosave(self, path, *, interval_s: float = 60.0):
         """Start saving to ``path`` every ``interval_s`` seconds; returns the autosaver

@@ -233,7 +233,7 @@ def save_project(project, path, *, overwrite: bool = False) -> Path:
     return save_project_file(path, manifest, arrays, overwrite=overwrite)
 
 
-def load_project(path, *, video=None):
+def load_project(path, *, video=None, project_class):
     """Read a project file.
 
     Parameters
@@ -243,6 +243,10 @@ def load_project(path, *, video=None):
         The footage, when it moved since the file was written. By default the
         recorded path is opened (relative paths are tried next to the file
         too) and its checksum compared with the recorded one.
+    project_class : type
+        The class to build (:class:`fauna_nb.project.Project` or a subclass;
+        ``Project.load`` passes itself: this module sits below ``project.py``
+        and never imports it).
 
     Raises
     ------
@@ -258,10 +262,11 @@ def load_project(path, *, video=None):
 
     path = Path(path)
     manifest, arrays = load_project_file(path)
-    return project_from_state(manifest, arrays, path=path, video=video)
+    return project_from_state(manifest, arrays, path=path, video=video,
+                              project_class=project_class)
 
 
-def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
+def project_from_state(manifest: dict, arrays: dict, *, path, video=None, project_class):
     """Build a project from a loaded manifest and its arrays (the second half of loading).
 
     Parameters
@@ -271,7 +276,7 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
     path : str or Path
         The project file (for messages and to find a video recorded with a
         relative path).
-    video : optional
+    video, project_class
         As for :func:`load_project`.
 
     Raises
@@ -285,8 +290,8 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
     from .contours import ContourTrack
     from .image import Pipeline
     from .io.json_format import skeleton_from_dict
+    from .io.project_file import file_checksum
     from .model.motion import Motion
-    from .project import Project, _file_checksum
 
     path = Path(path)
     name = path.name
@@ -305,7 +310,7 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
                 f"the project's video {ref['path']!r} was not found (also looked next to "
                 f"{path.name}): pass video=... to load_project"
             )
-        if ref.get("checksum") and _file_checksum(found) != ref["checksum"]:
+        if ref.get("checksum") and file_checksum(found) != ref["checksum"]:
             raise ValueError(
                 f"the video at {found} differs from the one the project was made with "
                 "(checksum mismatch): pass video=... explicitly to use it anyway"
@@ -318,7 +323,7 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None):
     with _part(name, "the preprocessing pipeline"):
         pipeline = Pipeline.from_dict(manifest["pipeline"])
     with _part(name, "the project (pipeline, skeleton, camera and video settings)"):
-        project = Project(
+        project = project_class(
             video,
             skeleton=skeleton,
             camera=camera,

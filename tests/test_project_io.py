@@ -47,7 +47,8 @@ def state():
 
 
 def _load(manifest, arrays, p):
-    return project_from_state(manifest, arrays, path="p.fauna", video=p.video)
+    return project_from_state(manifest, arrays, path="p.fauna", video=p.video,
+                              project_class=fauna_nb.Project)
 
 
 def test_valid_state_loads(state, tmp_path):

@@ -59,6 +59,7 @@ __all__ = [
     "FORMAT",
     "SCHEMA_VERSION",
     "Autosaver",
+    "file_checksum",
     "ProjectFileError",
     "ProjectFileVersionError",
     "inspect_project_file",
@@ -533,3 +534,28 @@ class Autosaver:
     def __repr__(self) -> str:
         return (f"Autosaver(interval_s={self.interval_s}, running={self.running}, "
                 f"saves={self.n_saves}, errors={len(self.errors)})")
+
+
+def file_checksum(path: Path, chunk: int = 1 << 20) -> str:
+    """SHA-256 of the first and last MiB of a file plus its size (fast for large videos).
+
+    A project records it for its video, to notice when the footage at the recorded path
+    is not the one the work was done on.
+
+    For a folder (an image sequence) it hashes the sorted names and sizes of
+    its files instead.
+    """
+    path = Path(path)
+    if path.is_dir():
+        h = hashlib.sha256()
+        for f in sorted(p for p in path.iterdir() if p.is_file()):
+            h.update(f"{f.name}:{f.stat().st_size};".encode())
+        return "sha256-listing:" + h.hexdigest()
+    size = path.stat().st_size
+    h = hashlib.sha256(str(size).encode())
+    with open(path, "rb") as f:
+        h.update(f.read(chunk))
+        if size > 2 * chunk:
+            f.seek(size - chunk)
+            h.update(f.read(chunk))
+    return "sha256-ends:" + h.hexdigest()

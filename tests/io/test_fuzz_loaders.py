@@ -335,6 +335,7 @@ def _paths(node, prefix=()):
 @given(data=st.data())
 def test_fuzz_project_manifest(project_state, data):
     """A valid manifest with 1-3 values replaced, keys dropped or arrays removed/reshaped."""
+    from fauna_nb.project import Project
     from fauna_nb.project_io import project_from_state
 
     p, manifest, arrays = project_state
@@ -358,7 +359,8 @@ def test_fuzz_project_manifest(project_state, data):
             else:
                 a[k] = np.asarray(a[k]).reshape(-1)[: data.draw(st.integers(0, 3))]
     _run("project", ProjectFileError,
-         lambda: project_from_state(m, a, path="p.fauna", video=p.video))
+         lambda: project_from_state(m, a, path="p.fauna", video=p.video,
+                                           project_class=Project))
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["cmu_walk", "cmu_walk_path", "data_dir", "race_horse", "race_horse_path"]
+__all__ = [
+    "HORSE10_BODYPARTS", "cmu_walk", "cmu_walk_path", "data_dir", "otsu_outline", "race_horse",
+    "race_horse_contacts", "race_horse_distinct_poses", "race_horse_landmarks",
+    "race_horse_landmarks_path", "race_horse_outline", "race_horse_path",
+]
 
 
 def data_dir() -> Path:
@@ -42,3 +46,153 @@ def cmu_walk():
     from fauna_nb.io.bvh import read_bvh
 
     return read_bvh(cmu_walk_path())
+
+
+# ------------------------------------------------------------------ annotations (ground truth)
+#: The 22 Horse-10 landmark names (Mathis et al. 2021), in the files' column order.
+HORSE10_BODYPARTS = (
+    "Nose", "Eye", "Nearknee", "Nearfrontfetlock", "Nearfrontfoot", "Offknee",
+    "Offfrontfetlock", "Offfrontfoot", "Shoulder", "Midshoulder", "Elbow", "Girth", "Wither",
+    "Nearhindhock", "Nearhindfetlock", "Nearhindfoot", "Hip", "Stifle", "Offhindhock",
+    "Offhindfetlock", "Offhindfoot", "Ischium",
+)
+#: Likelihood codes of the by-eye annotations.
+VISIBLE, ESTIMATED = 1.0, 0.5
+
+
+def _landmarks(name: str):
+    from fauna_nb.io.dlc import read_dlc
+
+    return read_dlc(data_dir() / name, likelihood_threshold=None)
+
+
+def _contacts(name: str):
+    import pandas as pd
+
+    path = data_dir() / name
+    df = pd.read_csv(path, index_col=0)
+    expected = ["Nearfrontfoot", "Offfrontfoot", "Nearhindfoot", "Offhindfoot"]
+    if list(df.columns) != expected:
+        raise ValueError(f"{path.name}: expected columns {expected}, got {list(df.columns)}")
+    return df.astype(int)
+
+
+def race_horse_landmarks_path() -> Path:
+    """Path of the race-horse landmark annotations (DeepLabCut CSV)."""
+    return data_dir() / "race_horse_landmarks.csv"
+
+
+def race_horse_landmarks():
+    """By-eye Horse-10 landmarks on the first video frame of every distinct pose of the clip.
+
+    Returns
+    -------
+    fauna_nb.io.dlc.DLCTracks
+        ``points`` (15, 22, 2) pixels (x right, y down, pixel-corner origin),
+        ``likelihood`` (15, 22): 1.0 seen, 0.5 estimated (hidden by the other
+        leg, the rider or the blur; placed from the outline and anatomy), NaN
+        absent. ``frame_labels`` are the video frame numbers (0, 3, 5, ...).
+        See ``README.md`` for the conventions (near = the horse's left = the
+        far side here).
+    """
+    return _landmarks("race_horse_landmarks.csv")
+
+
+def race_horse_distinct_poses() -> list[list[int]]:
+    """Video frames of the race-horse clip's first stride, grouped by photograph.
+
+    Returns
+    -------
+    list of list of int
+        One list per distinct pose (15 of them), the video frames that show it
+        (exact or near-duplicate repeats: mean absolute grey difference < 2
+        levels). Frame 36 starts the loop again (it repeats frame 0 to 1 grey
+        level). The first frame of each group is the annotated one.
+    """
+    import json
+
+    path = data_dir() / "race_horse_distinct_poses.json"
+    with open(path, encoding="utf-8") as fh:
+        doc = json.load(fh)
+    groups = doc.get("groups")
+    if not isinstance(groups, list) or not all(isinstance(g, list) for g in groups):
+        raise ValueError(f"{path.name}: expected a 'groups' list of frame lists")
+    return [[int(f) for f in g] for g in groups]
+
+
+def race_horse_contacts():
+    """Which hooves touch the ground line in each annotated race-horse frame.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: video frame; columns ``Nearfrontfoot, Offfrontfoot,
+        Nearhindfoot, Offhindfoot``; 1 = the hoof touches the ground line, 0 = in
+        the air.
+    """
+    return _contacts("race_horse_contacts.csv")
+
+
+def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000):
+    """Outline of the dark animal (+ rider) on a light background by Otsu's threshold.
+
+    Parameters
+    ----------
+    image : ndarray, shape (h, w, 3) or (h, w), uint8
+        Frame (RGB or grey).
+    blur : int
+        Side of the Gaussian blur applied before thresholding (odd; 0 = none).
+    ground_y : int, optional
+        Rows from this one down are cleared before tracing (removes the dark
+        ground line and shadow below the hooves).
+    min_area : int
+        Connected dark regions smaller than this (pixels) are dropped.
+
+    Returns
+    -------
+    list of ndarray, shape (n, 2)
+        Closed boundary polylines in pixels ``(x, y)`` (centres of the boundary
+        pixels, i.e. ``col + 0.5, row + 0.5``), largest first.
+    """
+    import cv2
+    import numpy as np
+
+    img = np.asarray(image)
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+    if img.ndim != 2 or img.dtype != np.uint8:
+        raise ValueError(f"expected an (h, w[, 3]) uint8 image, got {img.shape} {img.dtype}")
+    if blur:
+        img = cv2.GaussianBlur(img, (blur, blur), 0)
+    _, mask = cv2.threshold(img, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
+    if ground_y is not None:
+        mask[int(ground_y):] = 0
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    out = [c[:, 0, :].astype(float) + 0.5 for c in contours if cv2.contourArea(c) >= min_area]
+    return sorted(out, key=len, reverse=True)
+
+
+#: Rows of the race-horse frames from which down the ground line is cleared.
+RACE_HORSE_GROUND_Y = 519
+
+
+def race_horse_outline(frame: int):
+    """Otsu outline of horse and rider in one race-horse video frame.
+
+    Parameters
+    ----------
+    frame : int
+        Video frame number.
+
+    Returns
+    -------
+    list of ndarray, shape (n, 2)
+        See :func:`otsu_outline` (``blur=3``, ``ground_y=RACE_HORSE_GROUND_Y``).
+        Reliable on the legs below the belly; see ``README.md`` for its faults
+        (rider's white breeches cut out, tail hairs, hooves merged with the
+        ground line at contact).
+    """
+    import numpy as np
+
+    v = race_horse()
+    return otsu_outline(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y)

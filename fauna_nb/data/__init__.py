@@ -196,3 +196,149 @@ def race_horse_outline(frame: int):
 
     v = race_horse()
     return otsu_outline(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y)
+
+
+# ------------------------------------------------------------------ the gallop plate
+def gallop_plate_path() -> Path:
+    """Path of Muybridge's plate of 12 photographs of a horse at a gallop (JPEG, 2872x1008)."""
+    return data_dir() / "muybridge_horse_gallop_plate.jpg"
+
+
+def _runs(mask):
+    """(start, stop) index pairs of the True runs of a 1-D boolean array."""
+    import numpy as np
+
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return list(zip(d[::2], d[1::2], strict=True))
+
+
+def _cuts(profile, n: int, end: int = 60):
+    """Edges of ``n`` light spans separated by dark dips in a 1-D grey profile.
+
+    The outer edges are the steepest rise (fall) of the profile within
+    ``end`` samples of its start (stop); the ``n - 1`` inner gaps are the
+    darkest dips near the evenly spaced positions, each side of a gap being
+    the steepest fall (rise) of the profile toward the dip.
+    """
+    import numpy as np
+
+    p = np.asarray(profile, float)
+    if p.size < 4 * end:
+        raise ValueError(f"profile of {p.size} samples is too short to cut")
+    dp = np.diff(p)
+    lo = int(np.argmax(dp[:end])) + 1
+    hi = p.size - end + int(np.argmin(dp[-end:])) + 1
+    step = (hi - lo) / n
+    med = float(np.median(p[lo:hi]))
+    edges = [lo]
+    for k in range(1, n):
+        c = lo + k * step
+        a, b = int(c - step / 6), int(c + step / 6)
+        m = a + int(np.argmin(p[a:b]))
+        if p[m] > med - 40:
+            raise ValueError(f"no gap between photographs found near pixel {int(c)}")
+        # each side of the gap is the steepest fall (rise) of the profile toward the dip
+        wl = int(min(80, step / 6))
+        s0 = max(0, m - wl)
+        left = s0 + int(np.argmin(dp[s0:m])) + 1 if m > s0 else m  # first gap pixel
+        right = m + int(np.argmax(dp[m: m + wl])) + 1  # first photograph pixel
+        edges += [left, right]
+    edges.append(hi)
+    return [(edges[2 * i], edges[2 * i + 1]) for i in range(n)]
+
+
+def gallop_plate_boxes(image=None):
+    """Boxes of the 12 photographs on the gallop plate, found from the dark gaps between them.
+
+    The plate is two rows of six photographs separated by black borders (and a
+    lighter fold between photographs 3 and 4). Along each axis the 75th
+    percentile of the grey levels of every row (column) gives a profile that
+    is light inside photographs and dips in the gaps: see :func:`_cuts`. The
+    rows of photographs are cut first, then the columns inside each row, then
+    the top and bottom edge of each photograph from the rows inside it.
+
+    Parameters
+    ----------
+    image : ndarray, shape (h, w[, 3]) uint8, optional
+        The plate; default the bundled JPEG.
+
+    Returns
+    -------
+    ndarray, shape (12, 4) int
+        ``(x0, y0, x1, y1)`` per photograph in reading order (photograph 1 is
+        top-left, 7 bottom-left), half-open pixel ranges.
+    """
+    import cv2
+    import numpy as np
+
+    if image is None:
+        image = cv2.imread(str(gallop_plate_path()), cv2.IMREAD_GRAYSCALE)
+        if image is None:
+            raise ValueError(f"cannot read {gallop_plate_path()}")
+    g = np.asarray(image)
+    if g.ndim == 3:
+        g = cv2.cvtColor(g, cv2.COLOR_RGB2GRAY)
+    g = g.astype(float)
+    h, w = g.shape
+    q = 75
+    rows = _cuts(np.percentile(g[:, w // 8: 7 * w // 8], q, axis=1), 2)
+    boxes = []
+    for y0, y1 in rows:
+        band = g[y0 + (y1 - y0) // 8: y1 - (y1 - y0) // 8]
+        for x0, x1 in _cuts(np.percentile(band, q, axis=0), 6):
+            inner = g[:, x0 + (x1 - x0) // 8: x1 - (x1 - x0) // 8]
+            prof = np.percentile(inner, q, axis=1)
+            pad = 30
+            a, b = max(0, y0 - pad), min(h, y1 + pad)
+            (ya, yb), = _cuts(prof[a:b], 1)
+            boxes.append((x0, a + ya, x1, a + yb))
+    return np.array(boxes, dtype=int)
+
+
+def gallop_plate_frames(*, margin: int = 4):
+    """The 12 photographs of the gallop plate cut to one frame size.
+
+    Each photograph is its box from :func:`gallop_plate_boxes` shrunk by
+    ``margin`` px on every side (the boxes' edges are blurred), then cut to the
+    smallest width and height among the 12, keeping its top-left corner (so the
+    pixel ``(x, y)`` of frame ``i`` is plate pixel ``(x + x0_i, y + y0_i)``, see
+    :func:`gallop_plate_offsets`). The photograph numbers printed in the bottom-left
+    corner of each photograph (in the ground strip) are left in.
+
+    Returns
+    -------
+    ndarray, shape (12, h, w, 3) uint8
+        RGB frames (about 462 x 448).
+    """
+    import cv2
+    import numpy as np
+
+    bgr = cv2.imread(str(gallop_plate_path()), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise ValueError(f"cannot read {gallop_plate_path()}")
+    rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    boxes = gallop_plate_boxes(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+    x0, y0 = boxes[:, 0] + margin, boxes[:, 1] + margin
+    w = int((boxes[:, 2] - margin - x0).min())
+    h = int((boxes[:, 3] - margin - y0).min())
+    return np.stack([rgb[b: b + h, a: a + w] for a, b in zip(x0, y0, strict=True)])
+
+
+def gallop_plate_offsets(*, margin: int = 4):
+    """Plate pixel of each frame's top-left corner, ``(12, 2)`` int ``(x, y)``."""
+    boxes = gallop_plate_boxes()
+    return boxes[:, :2] + margin
+
+
+def gallop_plate(**kwargs):
+    """Muybridge's gallop plate as a 12-frame video source (see :func:`fauna_nb.open_video`).
+
+    Frame ``i`` is photograph ``i + 1`` of the plate (reading order), all cut
+    to one size by :func:`gallop_plate_frames`. ``kwargs`` go to ``open_video``
+    (e.g. ``fps``: the plate's photographs were taken about 1/25 s apart;
+    the default is open_video's 25 fps for arrays).
+    """
+    from fauna_nb.video import open_video
+
+    return open_video(gallop_plate_frames(), **kwargs)

@@ -8,7 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
-    "HORSE10_BODYPARTS", "cmu_walk", "cmu_walk_path", "data_dir", "otsu_outline", "race_horse",
+    "HORSE10_BODYPARTS", "cmu_walk", "cmu_walk_path", "data_dir", "gallop_plate",
+    "gallop_plate_boxes", "gallop_plate_contacts", "gallop_plate_frames",
+    "gallop_plate_landmarks", "gallop_plate_offsets", "gallop_plate_outline",
+    "gallop_plate_path", "ground_row", "otsu_outline", "race_horse",
     "race_horse_contacts", "race_horse_distinct_poses", "race_horse_landmarks",
     "race_horse_landmarks_path", "race_horse_outline", "race_horse_path",
 ]
@@ -342,3 +345,72 @@ def gallop_plate(**kwargs):
     from fauna_nb.video import open_video
 
     return open_video(gallop_plate_frames(), **kwargs)
+
+
+def gallop_plate_landmarks():
+    """By-eye Horse-10 landmarks on the 12 frames of :func:`gallop_plate`.
+
+    Returns
+    -------
+    fauna_nb.io.dlc.DLCTracks
+        ``points`` (12, 22, 2) pixels of the cut frames (x right, y down),
+        ``likelihood`` 1.0 seen, 0.5 estimated, NaN absent (photograph 12:
+        the head and the off fore leg are lost in the dark right edge).
+        ``frame_labels`` are the photograph indices 0-11 (photograph number
+        minus one). See ``README.md`` for conventions (here the off = right legs
+        are the near-camera ones; the near/off decision differs from the race
+        horse's, read why there).
+    """
+    return _landmarks("gallop_plate_landmarks.csv")
+
+
+def gallop_plate_contacts():
+    """Which hooves touch the ground line in each photograph of the plate.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: photograph index 0-11; columns ``Nearfrontfoot, Offfrontfoot,
+        Nearhindfoot, Offhindfoot``; 1 = touching (including a toe at
+        break-over), 0 = in the air.
+    """
+    return _contacts("gallop_plate_contacts.csv")
+
+
+def ground_row(image, *, start: float = 0.6, drop: float = 0.85) -> int:
+    """First image row of the dark ground strip below a light background.
+
+    Scans down from ``start * height``; returns the first row whose 90th
+    percentile grey level is below ``drop`` times the median of those
+    percentiles over the rows above it (the light wall). Returns the image
+    height when no such row exists.
+    """
+    import cv2
+    import numpy as np
+
+    g = np.asarray(image)
+    if g.ndim == 3:
+        g = cv2.cvtColor(g, cv2.COLOR_RGB2GRAY)
+    p = np.percentile(g.astype(float), 90, axis=1)
+    s = int(start * len(p))
+    level = float(np.median(p[len(p) // 4: s]))
+    below = np.flatnonzero(p[s:] < drop * level)
+    return int(s + below[0]) if below.size else len(p)
+
+
+def gallop_plate_outline(frame: int, *, below_ground: int = 6):
+    """Otsu outline of horse and rider in one frame of :func:`gallop_plate`.
+
+    The rows from ``ground_row(frame) + below_ground`` down are cleared (the
+    ground strip is darker than the wall and would join the hooves).
+
+    Returns
+    -------
+    list of ndarray, shape (n, 2)
+        See :func:`otsu_outline`.
+    """
+    frames = gallop_plate_frames()
+    if not 0 <= int(frame) < len(frames):
+        raise ValueError(f"gallop plate frame must be 0-{len(frames) - 1}, got {frame}")
+    img = frames[int(frame)]
+    return otsu_outline(img, ground_y=ground_row(img) + below_ground, min_area=1500)

@@ -113,3 +113,103 @@ def test_landmarks_lie_on_the_otsu_silhouette(tracks, frames):
 def test_otsu_outline_rejects_bad_input():
     with pytest.raises(ValueError, match="uint8"):
         d.otsu_outline(np.zeros((10, 10), float))
+
+
+# ------------------------------------------------------------------ the gallop plate
+@pytest.fixture(scope="module")
+def plate():
+    return d.gallop_plate_frames()
+
+
+def test_plate_is_cut_into_twelve_equal_frames(plate):
+    video = d.gallop_plate()
+    assert len(video) == 12
+    assert plate.shape[0] == 12 and plate.shape[3] == 3
+    assert video.shape == plate.shape
+    assert 400 < plate.shape[1] < 470 and 400 < plate.shape[2] < 480
+
+
+def test_plate_boxes_follow_the_dark_borders():
+    import cv2
+
+    grey = cv2.imread(str(d.gallop_plate_path()), cv2.IMREAD_GRAYSCALE).astype(float)
+    boxes = d.gallop_plate_boxes()
+    assert boxes.shape == (12, 4)
+    w, h = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
+    assert (w > 430).all() and (h > 430).all()
+    for x0, y0, x1, y1 in boxes:
+        inside = grey[y0 + 20: y1 - 20, x0 + 20: x1 - 20]
+        assert np.percentile(inside, 75) > 150  # light wall
+    # the column just left of photographs 2-6 is border (dark) in the middle rows
+    for x0, y0, _, y1 in boxes[1:6]:
+        assert np.percentile(grey[y0 + 50: y1 - 50, x0 - 3], 75) < 120
+    # photographs of one row line up and do not overlap
+    for row in (boxes[:6], boxes[6:]):
+        assert (row[1:, 0] >= row[:-1, 2]).all()
+
+
+def test_plate_boxes_reject_a_plate_without_gaps():
+    with pytest.raises(ValueError, match="gap"):
+        d.gallop_plate_boxes(np.full((1008, 2872), 200, np.uint8))
+
+
+def test_plate_landmarks_and_contacts(plate):
+    t = d.gallop_plate_landmarks()
+    assert t.bodyparts == list(d.HORSE10_BODYPARTS)
+    assert t.points.shape == (12, 22, 2)
+    ok = np.isfinite(t.points).all(axis=2)
+    assert (ok == np.isfinite(t.likelihood)).all()
+    assert ok.sum() >= 12 * 22 - 10
+    h, w = plate.shape[1:3]
+    p = t.points[ok]
+    assert (p >= 0).all() and (p[:, 0] < w).all() and (p[:, 1] < h).all()
+    contacts = d.gallop_plate_contacts()
+    assert list(contacts.index) == list(range(12))
+    assert (contacts.sum() >= 2).all()  # every hoof is down in at least two photographs
+    assert contacts.sum(axis=1).min() == 0  # a suspension phase
+    for name in contacts.columns:
+        y = t.points[:, t.bodyparts.index(name), 1]
+        on = (contacts[name] == 1).to_numpy()
+        ground = np.array([d.ground_row(f) for f in plate])
+        assert (np.abs(y[on] - ground[on]) < 16).all(), name
+        assert (y[~on & np.isfinite(y)] < ground[~on & np.isfinite(y)] + 4).all(), name
+
+
+def test_plate_landmarks_lie_on_the_otsu_silhouette(plate):
+    import cv2
+
+    t = d.gallop_plate_landmarks()
+    dist_visible = []
+    for r in range(12):
+        mask = np.zeros(plate.shape[1:3], np.uint8)
+        outline = d.gallop_plate_outline(r)
+        cv2.drawContours(mask, [np.round(c - 0.5).astype(np.int32)[:, None] for c in outline],
+                         -1, 255, -1)
+        dist = cv2.distanceTransform(255 - mask, cv2.DIST_L2, 3)
+        for j in range(22):
+            x, y = t.points[r, j]
+            if not np.isfinite(x):
+                continue
+            dd = dist[int(y), int(x)]
+            assert dd < 20, (r, t.bodyparts[j], dd)
+            if t.likelihood[r, j] == 1:
+                dist_visible.append(dd)
+    assert np.mean(np.array(dist_visible) <= 3) >= 0.9
+
+
+def test_package_data_ships_every_bundled_file():
+    import ast
+    import fnmatch
+    import re
+    from pathlib import Path
+
+    root = Path(d.__file__).resolve().parents[2]
+    pyproject = root / "pyproject.toml"
+    if not pyproject.is_file():
+        pytest.skip("installed package: no pyproject.toml beside it")
+    line = re.search(r'^"fauna_nb\.data"\s*=\s*(\[.*\])', pyproject.read_text(), re.M)
+    assert line, "no package-data line for fauna_nb.data in pyproject.toml"
+    patterns = ast.literal_eval(line.group(1))
+    for f in d.data_dir().iterdir():
+        if f.is_file() and f.suffix != ".py":
+            assert any(fnmatch.fnmatch(f.name, p) for p in patterns), f.name

@@ -136,7 +136,8 @@ def race_horse_contacts():
     return _contacts("race_horse_contacts.csv")
 
 
-def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000):
+def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
+                 open_px: int = 0):
     """Outline of the dark animal (+ rider) on a light background by Otsu's threshold.
 
     Parameters
@@ -150,6 +151,10 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
         ground line and shadow below the hooves).
     min_area : int
         Connected dark regions smaller than this (pixels) are dropped.
+    open_px : int
+        Side of a morphological opening (elliptical kernel) applied to the
+        dark mask: removes dark lines thinner than about ``open_px`` pixels
+        (posts, rails, reins) that touch the animal; 0 = none.
 
     Returns
     -------
@@ -170,6 +175,9 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
     _, mask = cv2.threshold(img, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
     if ground_y is not None:
         mask[int(ground_y):] = 0
+    if open_px:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(open_px), int(open_px)))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out = [c[:, 0, :].astype(float) + 0.5 for c in contours if cv2.contourArea(c) >= min_area]
     return sorted(out, key=len, reverse=True)
@@ -398,11 +406,12 @@ def ground_row(image, *, start: float = 0.6, drop: float = 0.85) -> int:
     return int(s + below[0]) if below.size else len(p)
 
 
-def gallop_plate_outline(frame: int, *, below_ground: int = 6):
+def gallop_plate_outline(frame: int, *, below_ground: int = 6, open_px: int = 5):
     """Otsu outline of horse and rider in one frame of :func:`gallop_plate`.
 
     The rows from ``ground_row(frame) + below_ground`` down are cleared (the
-    ground strip is darker than the wall and would join the hooves).
+    ground strip is darker than the wall and would join the hooves), and an
+    opening of ``open_px`` removes the thin posts and rails behind the horse.
 
     Returns
     -------
@@ -413,4 +422,5 @@ def gallop_plate_outline(frame: int, *, below_ground: int = 6):
     if not 0 <= int(frame) < len(frames):
         raise ValueError(f"gallop plate frame must be 0-{len(frames) - 1}, got {frame}")
     img = frames[int(frame)]
-    return otsu_outline(img, ground_y=ground_row(img) + below_ground, min_area=1500)
+    return otsu_outline(img, ground_y=ground_row(img) + below_ground, min_area=1500,
+                        open_px=open_px)

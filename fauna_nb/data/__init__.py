@@ -184,7 +184,7 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
 
 
 #: Rows of the race-horse frames from which down the ground line is cleared.
-RACE_HORSE_GROUND_Y = 519
+RACE_HORSE_GROUND_Y = 514
 
 
 def race_horse_outline(frame: int):
@@ -198,7 +198,8 @@ def race_horse_outline(frame: int):
     Returns
     -------
     list of ndarray, shape (n, 2)
-        See :func:`otsu_outline` (``blur=3``, ``ground_y=RACE_HORSE_GROUND_Y``).
+        See :func:`otsu_outline` (``blur=3``, ``ground_y=RACE_HORSE_GROUND_Y``,
+        ``open_px=3``: removes the thinnest lines, posts and reins, touching the horse).
         Reliable on the legs below the belly; see ``README.md`` for its faults
         (rider's white breeches cut out, tail hairs, hooves merged with the
         ground line at contact).
@@ -206,7 +207,7 @@ def race_horse_outline(frame: int):
     import numpy as np
 
     v = race_horse()
-    return otsu_outline(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y)
+    return otsu_outline(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y, open_px=3)
 
 
 # ------------------------------------------------------------------ the gallop plate

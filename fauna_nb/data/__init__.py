@@ -96,7 +96,7 @@ def race_horse_landmarks():
         leg, the rider or the blur; placed from the outline and anatomy), NaN
         absent. ``frame_labels`` are the video frame numbers (0, 3, 5, ...).
         See ``README.md`` for the conventions (near = the horse's left = the
-        far side here).
+        far side here; the off = right legs are the leading legs).
     """
     return _landmarks("race_horse_landmarks.csv")
 
@@ -366,9 +366,9 @@ def gallop_plate_landmarks():
         ``likelihood`` 1.0 seen, 0.5 estimated, NaN absent (photograph 12:
         the head and the off fore leg are lost in the dark right edge).
         ``frame_labels`` are the photograph indices 0-11 (photograph number
-        minus one). See ``README.md`` for conventions (here the off = right legs
-        are the near-camera ones; the near/off decision differs from the race
-        horse's, read why there).
+        minus one). See ``README.md`` for conventions (the off = right legs are
+        the near-camera ones; here, as for the race horse, the leading legs of a
+        right-lead gallop).
     """
     return _landmarks("gallop_plate_landmarks.csv")
 

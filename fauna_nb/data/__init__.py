@@ -10,10 +10,11 @@ from pathlib import Path
 __all__ = [
     "HORSE10_BODYPARTS", "cmu_walk", "cmu_walk_path", "data_dir", "gallop_plate",
     "gallop_plate_boxes", "gallop_plate_contacts", "gallop_plate_frames",
-    "gallop_plate_landmarks", "gallop_plate_offsets", "gallop_plate_outline",
-    "gallop_plate_path", "ground_row", "otsu_outline", "race_horse",
+    "gallop_plate_landmarks", "gallop_plate_mask", "gallop_plate_offsets", "gallop_plate_outline",
+    "gallop_plate_path", "ground_row", "otsu_mask", "otsu_outline", "race_horse",
     "race_horse_contacts", "race_horse_distinct_poses", "race_horse_landmarks",
-    "race_horse_landmarks_path", "race_horse_outline", "race_horse_path",
+    "outline_distance", "race_horse_landmarks_path", "race_horse_leg_outline",
+    "race_horse_mask", "race_horse_outline", "race_horse_path",
 ]
 
 
@@ -136,9 +137,9 @@ def race_horse_contacts():
     return _contacts("race_horse_contacts.csv")
 
 
-def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
-                 open_px: int = 0):
-    """Outline of the dark animal (+ rider) on a light background by Otsu's threshold.
+def otsu_mask(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
+              open_px: int = 0):
+    """Mask of the dark animal (+ rider) on a light background by Otsu's threshold.
 
     Parameters
     ----------
@@ -158,9 +159,8 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
 
     Returns
     -------
-    list of ndarray, shape (n, 2)
-        Closed boundary polylines in pixels ``(x, y)`` (centres of the boundary
-        pixels, i.e. ``col + 0.5, row + 0.5``), largest first.
+    ndarray, shape (h, w), bool
+        True on the animal.
     """
     import cv2
     import numpy as np
@@ -178,9 +178,45 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
     if open_px:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(open_px), int(open_px)))
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    out = [c[:, 0, :].astype(float) + 0.5 for c in contours if cv2.contourArea(c) >= min_area]
-    return sorted(out, key=len, reverse=True)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    big = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_area)
+    big = big[big != 0]
+    return np.isin(labels, big)
+
+
+def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
+                 open_px: int = 0, min_hole: int = 30):
+    """Outline of the dark animal (+ rider) on a light background by Otsu's threshold.
+
+    Parameters
+    ----------
+    image, blur, ground_y, min_area, open_px
+        See :func:`otsu_mask`.
+    min_hole : int
+        Light holes inside the silhouette (the gaps between crossing legs)
+        of at least this many pixels get their own boundary.
+
+    Returns
+    -------
+    list of ndarray, shape (n, 2)
+        Closed boundary polylines in pixels ``(x, y)`` (centres of the boundary
+        pixels, i.e. ``col + 0.5, row + 0.5``): the outer boundaries, largest
+        first, then the boundaries of the holes.
+    """
+    import cv2
+    import numpy as np
+
+    mask = otsu_mask(image, blur=blur, ground_y=ground_y, min_area=min_area,
+                     open_px=open_px).astype(np.uint8) * 255
+    contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    outer, holes = [], []
+    for c, h in zip(contours, hierarchy[0] if hierarchy is not None else [], strict=True):
+        pts = c[:, 0, :].astype(float) + 0.5
+        if h[3] < 0:
+            outer.append(pts)
+        elif cv2.contourArea(c) >= min_hole:
+            holes.append(pts)
+    return sorted(outer, key=len, reverse=True) + sorted(holes, key=len, reverse=True)
 
 
 #: Rows of the race-horse frames from which down the ground line is cleared.
@@ -208,6 +244,14 @@ def race_horse_outline(frame: int):
 
     v = race_horse()
     return otsu_outline(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y, open_px=3)
+
+
+def race_horse_mask(frame: int):
+    """The silhouette of :func:`race_horse_outline` as a ``(540, 960)`` bool mask."""
+    import numpy as np
+
+    v = race_horse()
+    return otsu_mask(np.asarray(v[int(frame)]), ground_y=RACE_HORSE_GROUND_Y, open_px=3)
 
 
 # ------------------------------------------------------------------ the gallop plate
@@ -425,3 +469,82 @@ def gallop_plate_outline(frame: int, *, below_ground: int = 6, open_px: int = 5)
     img = frames[int(frame)]
     return otsu_outline(img, ground_y=ground_row(img) + below_ground, min_area=1500,
                         open_px=open_px)
+
+
+def gallop_plate_mask(frame: int, *, below_ground: int = 6, open_px: int = 5):
+    """The silhouette of :func:`gallop_plate_outline` as a bool mask of the frame's size."""
+    frames = gallop_plate_frames()
+    if not 0 <= int(frame) < len(frames):
+        raise ValueError(f"gallop plate frame must be 0-{len(frames) - 1}, got {frame}")
+    img = frames[int(frame)]
+    return otsu_mask(img, ground_y=ground_row(img) + below_ground, min_area=1500,
+                     open_px=open_px)
+
+
+def outline_distance(points, outline):
+    """Distance of each point to the nearest point of an outline.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Pixels ``(x, y)``; NaN rows give NaN.
+    outline : list of ndarray (m_i, 2)
+        Polylines, e.g. from :func:`race_horse_outline` (their points are one
+        pixel apart, so the nearest vertex is within 0.5 px of the curve).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Distances in pixels.
+    """
+    import numpy as np
+
+    p = np.asarray(points, float).reshape(-1, 2)
+    if not outline:
+        raise ValueError("outline is empty")
+    q = np.concatenate([np.asarray(c, float).reshape(-1, 2) for c in outline])
+    out = np.full(len(p), np.nan)
+    ok = np.isfinite(p).all(axis=1)
+    for i in np.flatnonzero(ok):
+        out[i] = np.sqrt(((q - p[i]) ** 2).sum(axis=1).min())
+    return out
+
+
+def race_horse_leg_outline(frame: int, *, margin: float = 8.0):
+    """The part of the race-horse outline that belongs to the legs, in an annotated frame.
+
+    The Otsu outline (:func:`race_horse_outline`) is reliable below the
+    body; this keeps its points below the line through the annotated Stifle and
+    Girth landmarks (extended flat beyond them) moved ``margin`` px down, so it
+    has no rider, tail, head or topline in it.
+
+    Parameters
+    ----------
+    frame : int
+        An annotated video frame (one of ``race_horse_landmarks().frame_labels``).
+    margin : float
+        Pixels below the stifle-girth line where the legs start.
+
+    Returns
+    -------
+    list of ndarray, shape (n, 2)
+        The contiguous runs of outline points on the legs (open polylines).
+    """
+    import numpy as np
+
+    t = race_horse_landmarks()
+    labels = [int(f) for f in t.frame_labels]
+    if int(frame) not in labels:
+        raise ValueError(f"frame {frame} is not annotated; annotated frames: {labels}")
+    r = labels.index(int(frame))
+    (sx, sy), (gx, gy) = (t.points[r, t.bodyparts.index(n)] for n in ("Stifle", "Girth"))
+    runs = []
+    for c in race_horse_outline(int(frame)):
+        x, y = c[:, 0], c[:, 1]
+        # the stifle-girth line, extended flat beyond both landmarks
+        line = np.interp(x, [min(sx, gx), max(sx, gx)], [sy, gy] if sx <= gx else [gy, sy])
+        keep = y > line + margin
+        for a, b in _runs(keep):
+            if b - a >= 5:
+                runs.append(c[a:b])
+    return runs

@@ -92,13 +92,11 @@ def test_landmarks_lie_on_the_otsu_silhouette(tracks, frames):
 
     dist_visible = []
     for r, f in enumerate(tracks.frame_labels):
-        img = frames[int(f)]
-        mask = np.zeros(img.shape[:2], np.uint8)
         outline = d.race_horse_outline(int(f))
         assert outline and len(outline[0]) > 500
-        cv2.drawContours(mask, [np.round(c - 0.5).astype(np.int32)[:, None] for c in outline],
-                         -1, 255, -1)
-        dist = cv2.distanceTransform(255 - mask, cv2.DIST_L2, 3)
+        mask = d.race_horse_mask(int(f))
+        assert mask.shape == frames[int(f)].shape[:2]
+        dist = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
         for j in range(tracks.n_bodyparts):
             x, y = tracks.points[r, j]
             dd = dist[int(y), int(x)]
@@ -113,6 +111,20 @@ def test_landmarks_lie_on_the_otsu_silhouette(tracks, frames):
 def test_otsu_outline_rejects_bad_input():
     with pytest.raises(ValueError, match="uint8"):
         d.otsu_outline(np.zeros((10, 10), float))
+
+
+def test_otsu_outline_traces_holes_between_legs():
+    img = np.full((100, 120), 220, np.uint8)
+    img[20:80, 20:100] = 30  # a dark block ...
+    img[40:60, 50:70] = 220  # ... with a light hole
+    outline = d.otsu_outline(img, blur=0, min_area=100)
+    assert len(outline) == 2
+    outer, hole = outline
+    assert outer[:, 0].min() == pytest.approx(20.5) and outer[:, 0].max() == pytest.approx(99.5)
+    # traced on the silhouette pixels around the hole (columns 49 and 70)
+    assert hole[:, 0].min() == pytest.approx(49.5) and hole[:, 0].max() == pytest.approx(70.5)
+    mask = d.otsu_mask(img, blur=0, min_area=100)
+    assert mask[30, 30] and not mask[50, 60] and not mask[5, 5]
 
 
 # ------------------------------------------------------------------ the gallop plate
@@ -181,11 +193,9 @@ def test_plate_landmarks_lie_on_the_otsu_silhouette(plate):
     t = d.gallop_plate_landmarks()
     dist_visible = []
     for r in range(12):
-        mask = np.zeros(plate.shape[1:3], np.uint8)
-        outline = d.gallop_plate_outline(r)
-        cv2.drawContours(mask, [np.round(c - 0.5).astype(np.int32)[:, None] for c in outline],
-                         -1, 255, -1)
-        dist = cv2.distanceTransform(255 - mask, cv2.DIST_L2, 3)
+        mask = d.gallop_plate_mask(r)
+        assert mask.shape == plate.shape[1:3]
+        dist = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
         for j in range(22):
             x, y = t.points[r, j]
             if not np.isfinite(x):
@@ -213,3 +223,28 @@ def test_package_data_ships_every_bundled_file():
     for f in d.data_dir().iterdir():
         if f.is_file() and f.suffix != ".py":
             assert any(fnmatch.fnmatch(f.name, p) for p in patterns), f.name
+
+
+def test_leg_outline_is_below_the_body_and_near_the_leg_landmarks(tracks):
+    legs = [b for b in tracks.bodyparts if b.startswith(("Near", "Off"))]
+    for f in (0, 12, 24):
+        r = [int(x) for x in tracks.frame_labels].index(f)
+        runs = d.race_horse_leg_outline(f)
+        assert runs and sum(len(c) for c in runs) > 300
+        ys = np.concatenate([c[:, 1] for c in runs])
+        stifle = tracks.points[r, tracks.bodyparts.index("Stifle"), 1]
+        assert ys.min() > min(stifle, tracks.points[r, tracks.bodyparts.index("Girth"), 1])
+        pts = tracks.points[r, [tracks.bodyparts.index(b) for b in legs]]
+        dist = d.outline_distance(pts, runs)
+        # leg joints lie inside the limb, a limb half-width (< 12 px) from its outline
+        assert np.nanmedian(dist) < 8 and np.nanmax(dist) < 25
+    with pytest.raises(ValueError, match="not annotated"):
+        d.race_horse_leg_outline(1)
+
+
+def test_outline_distance():
+    outline = [np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])]
+    dist = d.outline_distance([[1.0, 3.0], [np.nan, 0.0], [5.0, 4.0]], outline)
+    assert dist[0] == pytest.approx(3.0) and np.isnan(dist[1]) and dist[2] == pytest.approx(5.0)
+    with pytest.raises(ValueError):
+        d.outline_distance([[0, 0]], [])

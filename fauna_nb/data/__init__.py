@@ -138,7 +138,7 @@ def race_horse_contacts():
 
 
 def otsu_mask(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
-              open_px: int = 0):
+              open_px: int = 0, largest_only: bool = False):
     """Mask of the dark animal (+ rider) on a light background by Otsu's threshold.
 
     Parameters
@@ -156,6 +156,9 @@ def otsu_mask(image, *, blur: int = 3, ground_y: int | None = None, min_area: in
         Side of a morphological opening (elliptical kernel) applied to the
         dark mask: removes dark lines thinner than about ``open_px`` pixels
         (posts, rails, reins) that touch the animal; 0 = none.
+    largest_only : bool
+        Keep only the largest dark region (the animal and rider), dropping
+        other dark things in the picture.
 
     Returns
     -------
@@ -179,22 +182,30 @@ def otsu_mask(image, *, blur: int = 3, ground_y: int | None = None, min_area: in
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(open_px), int(open_px)))
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    big = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_area)
-    big = big[big != 0]
+    area = stats[:, cv2.CC_STAT_AREA].copy()
+    area[0] = 0
+    big = np.flatnonzero(area >= min_area)
+    if largest_only and big.size:
+        big = big[np.argmax(area[big])][None]
     return np.isin(labels, big)
 
 
 def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area: int = 2000,
-                 open_px: int = 0, min_hole: int = 30):
+                 open_px: int = 0, min_hole: int = 30, hole_below: float = 0.55,
+                 largest_only: bool = False):
     """Outline of the dark animal (+ rider) on a light background by Otsu's threshold.
 
     Parameters
     ----------
-    image, blur, ground_y, min_area, open_px
+    image, blur, ground_y, min_area, open_px, largest_only
         See :func:`otsu_mask`.
     min_hole : int
         Light holes inside the silhouette (the gaps between crossing legs)
-        of at least this many pixels get their own boundary.
+        of at least this many pixels get their own boundary ...
+    hole_below : float
+        ... if their centre lies in the lower part of the silhouette, below
+        this fraction of its height (the legs); holes higher up are light
+        patches of the coat or the rider's clothes, not outline.
 
     Returns
     -------
@@ -207,14 +218,16 @@ def otsu_outline(image, *, blur: int = 3, ground_y: int | None = None, min_area:
     import numpy as np
 
     mask = otsu_mask(image, blur=blur, ground_y=ground_y, min_area=min_area,
-                     open_px=open_px).astype(np.uint8) * 255
+                     open_px=open_px, largest_only=largest_only).astype(np.uint8) * 255
     contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     outer, holes = [], []
+    ys = np.flatnonzero(mask.any(axis=1))
+    level = ys[0] + hole_below * (ys[-1] - ys[0]) if ys.size else 0
     for c, h in zip(contours, hierarchy[0] if hierarchy is not None else [], strict=True):
         pts = c[:, 0, :].astype(float) + 0.5
         if h[3] < 0:
             outer.append(pts)
-        elif cv2.contourArea(c) >= min_hole:
+        elif cv2.contourArea(c) >= min_hole and pts[:, 1].mean() > level:
             holes.append(pts)
     return sorted(outer, key=len, reverse=True) + sorted(holes, key=len, reverse=True)
 
@@ -451,12 +464,14 @@ def ground_row(image, *, start: float = 0.6, drop: float = 0.85) -> int:
     return int(s + below[0]) if below.size else len(p)
 
 
-def gallop_plate_outline(frame: int, *, below_ground: int = 6, open_px: int = 5):
+def gallop_plate_outline(frame: int, *, below_ground: int = 6, open_px: int = 7):
     """Otsu outline of horse and rider in one frame of :func:`gallop_plate`.
 
     The rows from ``ground_row(frame) + below_ground`` down are cleared (the
-    ground strip is darker than the wall and would join the hooves), and an
-    opening of ``open_px`` removes the thin posts and rails behind the horse.
+    ground strip is darker than the wall and would join the hooves), an
+    opening of ``open_px`` removes the posts and rails behind the horse, only
+    the largest dark region is kept, and holes are traced only in the lower
+    35 % of the silhouette (the rider makes it tall).
 
     Returns
     -------
@@ -468,17 +483,17 @@ def gallop_plate_outline(frame: int, *, below_ground: int = 6, open_px: int = 5)
         raise ValueError(f"gallop plate frame must be 0-{len(frames) - 1}, got {frame}")
     img = frames[int(frame)]
     return otsu_outline(img, ground_y=ground_row(img) + below_ground, min_area=1500,
-                        open_px=open_px)
+                        open_px=open_px, largest_only=True, hole_below=0.65)
 
 
-def gallop_plate_mask(frame: int, *, below_ground: int = 6, open_px: int = 5):
+def gallop_plate_mask(frame: int, *, below_ground: int = 6, open_px: int = 7):
     """The silhouette of :func:`gallop_plate_outline` as a bool mask of the frame's size."""
     frames = gallop_plate_frames()
     if not 0 <= int(frame) < len(frames):
         raise ValueError(f"gallop plate frame must be 0-{len(frames) - 1}, got {frame}")
     img = frames[int(frame)]
     return otsu_mask(img, ground_y=ground_row(img) + below_ground, min_area=1500,
-                     open_px=open_px)
+                     open_px=open_px, largest_only=True)
 
 
 def outline_distance(points, outline):

@@ -117,8 +117,10 @@ def test_otsu_outline_traces_holes_between_legs():
     img = np.full((100, 120), 220, np.uint8)
     img[20:80, 20:100] = 30  # a dark block ...
     img[40:60, 50:70] = 220  # ... with a light hole
-    outline = d.otsu_outline(img, blur=0, min_area=100)
+    outline = d.otsu_outline(img, blur=0, min_area=100, hole_below=0.0)
     assert len(outline) == 2
+    # a hole in the upper part of the silhouette (a light patch of the coat) is not traced
+    assert len(d.otsu_outline(img, blur=0, min_area=100, hole_below=0.6)) == 1
     outer, hole = outline
     assert outer[:, 0].min() == pytest.approx(20.5) and outer[:, 0].max() == pytest.approx(99.5)
     # traced on the silhouette pixels around the hole (columns 49 and 70)

@@ -174,6 +174,12 @@ class VideoSource(abc.ABC):
             count += 1
         return out[:count]
 
+    def distinct_frames(self, threshold: float = 10.0, **kwargs):
+        """Group repeated frames (see :func:`fauna_nb.video.distinct.distinct_frames`)."""
+        from fauna_nb.video.distinct import distinct_frames
+
+        return distinct_frames(self, threshold, **kwargs)
+
     def time(self, index: int) -> float:
         """Time of frame ``index`` in seconds from the start, ``index / fps``."""
         return self._check_index(index) / self._fps

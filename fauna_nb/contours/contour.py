@@ -22,6 +22,7 @@ __all__ = [
     "move_point",
     "resample",
     "rotate",
+    "self_crossings",
     "translate",
 ]
 
@@ -346,3 +347,45 @@ class Contour:
         """New contour with evenly spaced points (see :func:`resample`)."""
         return Contour(resample(self.points, n, spacing=spacing, closed=self.closed),
                        self.closed)
+
+
+def self_crossings(points, *, closed: bool = False) -> np.ndarray:
+    """Pairs of edges of a polyline that cross each other.
+
+    Neighbouring edges (which share a point) are not counted; touching
+    end points are not crossings.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Control points in pixels.
+    closed : bool
+        Whether the last point connects back to the first.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, 2), int
+        ``(i, j)`` with ``i < j``: edge ``i`` runs from point ``i`` to point
+        ``i + 1`` (mod n when closed). Empty when the polyline is simple.
+    """
+    p = as_points(points)
+    q = np.roll(p, -1, axis=0) if closed else p[1:]
+    a = p if closed else p[:-1]
+    m = len(a)
+    if m < 3:
+        return np.zeros((0, 2), dtype=int)
+    i, j = np.triu_indices(m, k=2)
+    if closed:
+        keep = ~((i == 0) & (j == m - 1))
+        i, j = i[keep], j[keep]
+    d1, d2 = q[i] - a[i], q[j] - a[j]
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    s1 = cross(d1, a[j] - a[i])
+    s2 = cross(d1, q[j] - a[i])
+    s3 = cross(d2, a[i] - a[j])
+    s4 = cross(d2, q[i] - a[j])
+    hit = (s1 * s2 < 0) & (s3 * s4 < 0)
+    return np.column_stack([i[hit], j[hit]])

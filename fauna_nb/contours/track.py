@@ -112,6 +112,10 @@ class ContourTrack:
         self._serial = 0
         self._protect: int | None = None
         self.revision = 0
+        from .quality import FrameQuality
+
+        #: per-frame tracking quality (see :mod:`fauna_nb.contours.quality`); not saved
+        self.quality = FrameQuality(n_frames)
 
     # ------------------------------------------------------------------ creation
     @classmethod

@@ -32,6 +32,7 @@ from numbers import Integral
 import numpy as np
 import pandas as pd
 
+from .contour import self_crossings
 from .forces import Forces, prepare_field, rest_shape, sample_hue
 from .propagate import (
     TRACKER_FLOW,
@@ -41,6 +42,7 @@ from .propagate import (
     _pyramid,
     to_grey_uint8,
 )
+from .quality import contour_confidence
 from .relax import _check_pos, relax_many
 from .track import ContourTrack, FrameStatus
 
@@ -162,6 +164,11 @@ class Tracker:
         Show a ``tqdm.auto`` progress bar.
     should_stop : callable, optional
         Called before each frame; returning True ends the run (work so far is kept).
+    untangle : bool
+        Never write a self-crossing contour: a relaxed contour that crosses
+        itself is replaced by its prediction, or when that crosses too, by the
+        previous frame's contour moved by the prediction's median displacement
+        (the row's ``untangled`` column says so).
     """
 
     def __init__(self, video, *, pipeline=None, edges=None, hue=None,
@@ -169,7 +176,7 @@ class Tracker:
                  max_iter: int = 200, tol: float = 0.05, step: float = 1.0,
                  max_step: float = 1.0, roi_margin: int = 32, flow: dict | None = None,
                  threads: int | None = 1, progress: bool = True,
-                 should_stop: Callable[[], bool] | None = None):
+                 should_stop: Callable[[], bool] | None = None, untangle: bool = True):
         self.forces = Forces() if forces is None else forces
         if not isinstance(self.forces, Forces):
             raise TypeError(f"forces must be a Forces; got {type(self.forces).__name__}")
@@ -219,6 +226,7 @@ class Tracker:
         _check_flow_options(**self.flow)
         self.threads = None if threads is None else _check_int("threads", threads, lo=1)
         self.progress = bool(progress)
+        self.untangle = bool(untangle)
         if should_stop is not None and not callable(should_stop):
             raise TypeError("should_stop must be callable (returning bool) or None")
         self.should_stop = should_stop
@@ -412,6 +420,7 @@ class Tracker:
         work_pts = [t.points.copy() for t in tracks]
         work_occ = [t.occluded.copy() for t in tracks]
         written = [[] for _ in tracks]
+        qual = [[] for _ in tracks]
         rests, refs = [None] * k, [None] * k
         for j, t in enumerate(tracks):
             rf = self._rest_frame(t, seeds[j], d)
@@ -486,14 +495,22 @@ class Tracker:
                         ref_hues=None if self.hue is None else [refs[j] for j in active],
                         max_iter=self.max_iter, tol=self.tol, step=self.step,
                         max_step=self.max_step)
+                    edge_img = np.asarray(self.edges[f])
                     secs = time.perf_counter() - t0
                     for m, j in enumerate(active):
-                        work_pts[j][f] = res.points[m]
+                        p, untangled = res.points[m], False
+                        if self.untangle and self_crossings(p, closed=tracks[j].closed).size:
+                            p, untangled = _untangle(p, preds[m], work_pts[j][f - d],
+                                                     tracks[j].closed), True
+                        work_pts[j][f] = p
                         work_occ[j][f] = work_occ[j][f - d]
                         written[j].append(f)
+                        edge = _mean_edge(edge_img, p)
+                        qual[j].append((bool(res.converged[m]), int(res.iterations[m]),
+                                        float(res.residual[m]), edge))
                         rows.append((f, tracks[j].name, int(res.iterations[m]),
                                      float(res.residual[m]), bool(res.converged[m]),
-                                     lost[m], secs))
+                                     lost[m], secs, edge, untangled))
                 done.append(f)
         finally:
             limits.__exit__(None, None, None)
@@ -503,8 +520,14 @@ class Tracker:
                     fr = np.array(written[j])
                     t._write_frames(fr, work_pts[j][fr], FrameStatus.TRACKED, work_occ[j][fr],
                                     "track")
+                    conv, its, resid, edge = (np.array(v, dtype=float)
+                                              for v in zip(*qual[j], strict=True))
+                    t.quality.set(fr, converged=conv, iterations=its, residual=resid,
+                                  edge=edge, fb_error=np.nan,
+                                  confidence=contour_confidence(conv, edge, np.nan))
         table = pd.DataFrame(rows, columns=["frame", "contour", "iterations", "residual",
-                                            "converged", "lost_points", "seconds"])
+                                            "converged", "lost_points", "seconds", "edge",
+                                            "untangled"])
         return TrackResult(table, stopped, done)
 
     def _rest_and_hue(self, t: ContourTrack, f: int):
@@ -516,6 +539,27 @@ class Tracker:
             ref = sample_hue(fld, pts)
             ref = np.where(np.isfinite(ref), ref, 0.0)
         return rest, ref
+
+
+def _mean_edge(edge, pts) -> float:
+    """Mean of the edge image bilinearly sampled at ``pts`` (pixel centres at +0.5)."""
+    e = edge if edge.ndim == 2 else edge[..., 0]
+    h, w = e.shape
+    x = np.clip(pts[:, 0] - 0.5, 0, w - 1.001)
+    y = np.clip(pts[:, 1] - 0.5, 0, h - 1.001)
+    x0, y0 = x.astype(int), y.astype(int)
+    fx, fy = x - x0, y - y0
+    v = (e[y0, x0] * (1 - fx) * (1 - fy) + e[y0, x0 + 1] * fx * (1 - fy)
+         + e[y0 + 1, x0] * (1 - fx) * fy + e[y0 + 1, x0 + 1] * fx * fy)
+    return float(np.mean(v))
+
+
+def _untangle(relaxed, predicted, previous, closed) -> np.ndarray:
+    """A non-self-crossing replacement for a relaxed contour that crosses itself."""
+    if not self_crossings(predicted, closed=closed).size:
+        return np.array(predicted, dtype=np.float64)
+    shift = np.median(np.asarray(predicted) - previous, axis=0)
+    return np.asarray(previous, dtype=np.float64) + shift
 
 
 def track(video, contours, frames=None, *, pipeline=None, edges=None, hue=None,

@@ -1,0 +1,502 @@
+"""Keypoints as first-class tracks: one point over a clip with an appearance model.
+
+A :class:`KeypointTrack` is one landmark (a hoof, the poll, the eye) over a
+whole clip: ``(n_frames, 2)`` pixels with a :class:`~fauna_nb.contours.FrameStatus`
+per frame and per-frame quality. It follows the same rules as a
+:class:`~fauna_nb.contours.ContourTrack`: ``USER`` frames are never
+overwritten, every edit and every tracking run is one undo step.
+
+:func:`track_keypoints` follows keypoints from frame to frame as marker
+trackers do (Kinovea, Tracker):
+
+1. **Flow.** Pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``) from the
+   previous frame, started at the previous position, then backward from the
+   result: the forward-backward distance is the point's flow error.
+2. **Appearance.** The normalised cross-correlation (NCC) of a square patch
+   around the new position with two templates: the patch at the last ``USER``
+   frame (what the user pointed at) and the patch in the previous frame (what
+   it looks like now).
+3. **Re-detection.** When the flow failed, its forward-backward error is above
+   ``fb_threshold`` or its NCC is below ``min_ncc``, the previous patch is
+   searched for (``cv2.matchTemplate``) within ``search`` pixels around the
+   flow's answer and the previous position; the best match wins if it
+   correlates better.
+
+Each written frame gets a ``confidence`` in [0, 1]:
+``max(ncc, 0) * exp(-fb_error / fb_threshold)`` (a re-detected point, which
+has no flow, uses its NCC alone, times 0.9).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from numbers import Integral, Real
+
+import numpy as np
+import pandas as pd
+
+from .contour import _as_xy
+from .propagate import to_grey_uint8
+from .track import FrameStatus, _check_status
+
+__all__ = ["KEYPOINT_FLOW", "KeypointResult", "KeypointTrack", "track_keypoints"]
+
+_STATE_FORMAT = "fauna_nb.KeypointTrack"
+_STATE_VERSION = 1
+_HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
+
+#: default settings of :func:`track_keypoints`
+KEYPOINT_FLOW = {"win_size": 31, "max_level": 4, "fb_threshold": 2.0, "patch": 21,
+                 "search": 40, "min_ncc": 0.7}
+
+
+class KeypointTrack:
+    """One keypoint over a clip: ``(n_frames, 2)`` pixels with status and quality.
+
+    Parameters
+    ----------
+    name : str
+        Unique name within a project (e.g. ``"LF_fetlock"``).
+    n_frames : int
+        Number of frames of the clip.
+    color : str
+        Display colour ``'#rrggbb'``.
+    max_undo : int
+        Number of edits kept for :meth:`undo`.
+
+    Attributes
+    ----------
+    points : numpy.ndarray, shape (n_frames, 2), float64
+        Pixels ``(x, y)``; NaN where absent.
+    status : numpy.ndarray, shape (n_frames,), int8
+        :class:`FrameStatus` code per frame.
+    confidence : numpy.ndarray, shape (n_frames,), float64
+        Tracking confidence in [0, 1] (1 for ``USER`` frames, NaN where absent).
+    fb_error : numpy.ndarray, shape (n_frames,), float64
+        Forward-backward flow error, pixels (NaN where not tracked by flow).
+    ncc : numpy.ndarray, shape (n_frames,), float64
+        Appearance match (NCC with the templates) in [-1, 1] (NaN where unknown).
+    """
+
+    def __init__(self, name: str, n_frames: int, *, color: str = "#ffff00",
+                 max_undo: int = 100):
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"name must be a non-empty str; got {name!r}")
+        if isinstance(n_frames, bool) or not isinstance(n_frames, Integral) or n_frames < 1:
+            raise ValueError(f"n_frames must be a positive integer; got {n_frames!r}")
+        if not isinstance(color, str) or not _HEX.match(color):
+            raise ValueError(f"color must be a hex string like '#ffff00'; got {color!r}")
+        if isinstance(max_undo, bool) or not isinstance(max_undo, Integral) or max_undo < 0:
+            raise ValueError(f"max_undo must be an integer >= 0; got {max_undo!r}")
+        self.name = name
+        self.color = color.lower()
+        n = int(n_frames)
+        self.points = np.full((n, 2), np.nan)
+        self.status = np.zeros(n, dtype=np.int8)
+        self.confidence = np.full(n, np.nan)
+        self.fb_error = np.full(n, np.nan)
+        self.ncc = np.full(n, np.nan)
+        self.max_undo = int(max_undo)
+        self._undo: list = []
+        self.revision = 0
+
+    @classmethod
+    def from_points(cls, name: str, n_frames: int, frame: int, xy, **kwargs) -> KeypointTrack:
+        """A new keypoint placed by the user at ``xy`` in ``frame``."""
+        tr = cls(name, n_frames, **kwargs)
+        tr.set_frame(frame, xy)
+        tr._undo.clear()
+        return tr
+
+    @classmethod
+    def from_array(cls, name: str, points, *, status=FrameStatus.USER, **kwargs
+                   ) -> KeypointTrack:
+        """A keypoint from an ``(n_frames, 2)`` array (NaN rows absent), e.g. a DLC file.
+
+        Finite rows get ``status`` (``USER`` by default: labels are the user's).
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ValueError(f"points must have shape (n_frames, 2); got {pts.shape}")
+        status = _check_status(status)
+        tr = cls(name, len(pts), **kwargs)
+        ok = np.isfinite(pts).all(axis=1)
+        tr.points[ok] = pts[ok]
+        tr.status[ok] = status
+        tr.confidence[ok] = 1.0
+        return tr
+
+    # ------------------------------------------------------------ queries
+    @property
+    def n_frames(self) -> int:
+        """Number of frames of the clip."""
+        return len(self.points)
+
+    def __repr__(self) -> str:
+        return (f"KeypointTrack({self.name!r}, n_frames={self.n_frames}, "
+                f"user_frames={self.user_frames().tolist()[:10]})")
+
+    def _frame_index(self, frame) -> int:
+        if isinstance(frame, bool) or not isinstance(frame, Integral):
+            raise TypeError(f"frame must be an integer; got {type(frame).__name__}")
+        frame = int(frame)
+        if not 0 <= frame < self.n_frames:
+            raise IndexError(f"frame {frame} out of range [0, {self.n_frames - 1}]")
+        return frame
+
+    def has_frame(self, frame: int) -> bool:
+        """True if the keypoint exists in ``frame``."""
+        return bool(self.status[self._frame_index(frame)] != FrameStatus.ABSENT)
+
+    def user_frames(self) -> np.ndarray:
+        """Frames whose status is ``USER``, ascending."""
+        return np.flatnonzero(self.status == FrameStatus.USER)
+
+    def present_frames(self) -> np.ndarray:
+        """Frames where the keypoint exists, ascending."""
+        return np.flatnonzero(self.status != FrameStatus.ABSENT)
+
+    # ------------------------------------------------------------ undo
+    def _arrays(self):
+        return (self.points, self.status, self.confidence, self.fb_error, self.ncc)
+
+    def _push(self, label: str, frames=None) -> None:
+        if frames is None:
+            saved = tuple(a.copy() for a in self._arrays())
+        else:
+            fr = np.atleast_1d(np.asarray(frames, dtype=int))
+            saved = (fr, tuple(a[fr].copy() for a in self._arrays()))
+        self._undo.append((label, frames is not None, saved))
+        while len(self._undo) > self.max_undo:
+            self._undo.pop(0)
+
+    def undo(self) -> str | None:
+        """Revert the last edit or tracking run; returns its label (None if nothing)."""
+        if not self._undo:
+            return None
+        label, partial, saved = self._undo.pop()
+        if partial:
+            fr, vals = saved
+            for a, v in zip(self._arrays(), vals, strict=True):
+                a[fr] = v
+        else:
+            (self.points, self.status, self.confidence, self.fb_error, self.ncc) = saved
+        self.revision += 1
+        return label
+
+    @property
+    def can_undo(self) -> bool:
+        """True if :meth:`undo` would revert something."""
+        return bool(self._undo)
+
+    # ------------------------------------------------------------ edits
+    def set_frame(self, frame: int, xy, status: FrameStatus = FrameStatus.USER) -> None:
+        """Place the keypoint at ``xy`` (pixels) in ``frame``; ``USER`` by default."""
+        f = self._frame_index(frame)
+        xy = _as_xy(xy)
+        status = _check_status(status)
+        if status == FrameStatus.ABSENT:
+            raise ValueError("set_frame cannot set ABSENT; use clear_frame(frame)")
+        self._push("set_frame", f)
+        self.points[f] = xy
+        self.status[f] = status
+        self.confidence[f] = 1.0 if status == FrameStatus.USER else np.nan
+        self.fb_error[f] = np.nan
+        self.ncc[f] = np.nan
+        self.revision += 1
+
+    def move_point(self, frame: int, xy) -> None:
+        """Move the keypoint in ``frame`` to ``xy``; the frame becomes ``USER``."""
+        self.set_frame(frame, xy, FrameStatus.USER)
+
+    def clear_frame(self, frame: int) -> None:
+        """Remove the keypoint from ``frame`` (``ABSENT``)."""
+        f = self._frame_index(frame)
+        self._push("clear_frame", f)
+        self.points[f] = np.nan
+        self.status[f] = FrameStatus.ABSENT
+        self.confidence[f] = self.fb_error[f] = self.ncc[f] = np.nan
+        self.revision += 1
+
+    def _write_frames(self, frames, points, status, label: str, *, confidence=None,
+                      fb_error=None, ncc=None) -> None:
+        """Write several frames with one undo step (used by the trackers)."""
+        fr = np.asarray(frames, dtype=int)
+        self._push(label)
+        self.points[fr] = points
+        self.status[fr] = status
+        for arr, v in ((self.confidence, confidence), (self.fb_error, fb_error),
+                       (self.ncc, ncc)):
+            arr[fr] = np.nan if v is None else v
+        self.revision += 1
+
+    def copy(self) -> KeypointTrack:
+        """Independent copy (without undo history)."""
+        meta, arrays = self.to_state()
+        return KeypointTrack.from_state(meta, arrays)
+
+    # ------------------------------------------------------------ files
+    def to_state(self) -> tuple[dict, dict]:
+        """``(meta, arrays)`` for project files (JSON-safe meta; copies of the arrays)."""
+        meta = {"format": _STATE_FORMAT, "version": _STATE_VERSION, "name": self.name,
+                "color": self.color, "n_frames": self.n_frames,
+                "status_names": {str(int(s)): s.name for s in FrameStatus}}
+        arrays = {"points": self.points.copy(), "status": self.status.copy(),
+                  "confidence": self.confidence.copy(), "fb_error": self.fb_error.copy(),
+                  "ncc": self.ncc.copy()}
+        return meta, arrays
+
+    @classmethod
+    def from_state(cls, meta: dict, arrays: dict) -> KeypointTrack:
+        """Rebuild a track from :meth:`to_state` output."""
+        if not isinstance(meta, dict) or meta.get("format") != _STATE_FORMAT:
+            raise ValueError(f"meta must be a dict with format={_STATE_FORMAT!r}")
+        if meta.get("version") != _STATE_VERSION:
+            raise ValueError(f"unsupported KeypointTrack state version {meta.get('version')!r}")
+        n = int(meta["n_frames"])
+        tr = cls(meta["name"], n, color=meta["color"])
+        pts = np.asarray(arrays["points"], dtype=np.float64)
+        st = np.asarray(arrays["status"])
+        if pts.shape != (n, 2) or st.shape != (n,):
+            raise ValueError(f"points must be ({n}, 2) and status ({n},); got {pts.shape}, "
+                             f"{st.shape}")
+        if not np.isin(st, [int(s) for s in FrameStatus]).all():
+            raise ValueError("status contains unknown codes")
+        tr.points, tr.status = pts.copy(), st.astype(np.int8)
+        for key in ("confidence", "fb_error", "ncc"):
+            if key in arrays:
+                a = np.asarray(arrays[key], dtype=np.float64)
+                if a.shape != (n,):
+                    raise ValueError(f"{key} must have shape ({n},); got {a.shape}")
+                setattr(tr, key, a.copy())
+        return tr
+
+
+# ---------------------------------------------------------------------- tracking
+@dataclass(eq=False)
+class KeypointResult:
+    """What :func:`track_keypoints` did.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per (frame, keypoint) written: ``frame``, ``keypoint``,
+        ``fb_error`` (px, NaN when re-detected), ``ncc``, ``redetected``,
+        ``confidence``.
+    frames : list of int
+        Frames processed, in walk order.
+    """
+
+    table: pd.DataFrame
+    frames: list
+
+
+def _check_options(o: dict) -> dict:
+    unknown = set(o) - set(KEYPOINT_FLOW)
+    if unknown:
+        raise ValueError(f"unknown keypoint option(s) {sorted(unknown)}; "
+                         f"known: {sorted(KEYPOINT_FLOW)}")
+    out = dict(KEYPOINT_FLOW, **o)
+    for k in ("win_size", "max_level", "patch", "search"):
+        v = out[k]
+        if isinstance(v, bool) or not isinstance(v, Integral) or v < (0 if k == "max_level"
+                                                                       else 3):
+            raise ValueError(f"{k} must be an integer >= 3 (max_level >= 0); got {v!r}")
+    for k in ("fb_threshold", "min_ncc"):
+        if not isinstance(out[k], Real) or not math.isfinite(out[k]):
+            raise ValueError(f"{k} must be a finite number; got {out[k]!r}")
+    return out
+
+
+def _patch(img: np.ndarray, xy, half: int) -> np.ndarray | None:
+    """Square ``(2 half + 1)`` float32 patch centred at ``xy`` (sub-pixel), None off-image."""
+    import cv2
+
+    x, y = float(xy[0]) - 0.5, float(xy[1]) - 0.5  # pixel-centre coordinates
+    h, w = img.shape
+    if not (half <= x < w - half - 1 and half <= y < h - half - 1):
+        return None
+    size = 2 * half + 1
+    return cv2.getRectSubPix(img, (size, size), (x, y)).astype(np.float32)
+
+
+def _ncc(a, b) -> float:
+    if a is None or b is None:
+        return float("nan")
+    a = a - a.mean()
+    b = b - b.mean()
+    d = math.sqrt(float((a * a).sum()) * float((b * b).sum()))
+    return float((a * b).sum() / d) if d > 1e-9 else 0.0
+
+
+def _search(img: np.ndarray, template: np.ndarray, centres, radius: int):
+    """Best NCC match of ``template`` within ``radius`` px of any of ``centres``.
+
+    Returns ``(xy, score)`` with sub-pixel refinement of the peak, or ``(None, -1)``.
+    """
+    import cv2
+
+    half = template.shape[0] // 2
+    h, w = img.shape
+    best, best_xy = -1.0, None
+    for c in centres:
+        if c is None or not np.isfinite(c).all():
+            continue
+        cx, cy = int(round(c[0] - 0.5)), int(round(c[1] - 0.5))
+        x0, y0 = max(cx - radius - half, 0), max(cy - radius - half, 0)
+        x1, y1 = min(cx + radius + half + 1, w), min(cy + radius + half + 1, h)
+        if x1 - x0 <= template.shape[1] or y1 - y0 <= template.shape[0]:
+            continue
+        res = cv2.matchTemplate(img[y0:y1, x0:x1].astype(np.float32), template,
+                                cv2.TM_CCOEFF_NORMED)
+        _, score, _, loc = cv2.minMaxLoc(res)
+        if score > best:
+            px, py = loc
+            dx = dy = 0.0
+            if 0 < px < res.shape[1] - 1:  # parabolic sub-pixel peak
+                a, b, cc = res[py, px - 1], res[py, px], res[py, px + 1]
+                den = a - 2 * b + cc
+                dx = 0.5 * (a - cc) / den if den < 0 else 0.0
+            if 0 < py < res.shape[0] - 1:
+                a, b, cc = res[py - 1, px], res[py, px], res[py + 1, px]
+                den = a - 2 * b + cc
+                dy = 0.5 * (a - cc) / den if den < 0 else 0.0
+            best = float(score)
+            best_xy = np.array([x0 + px + dx + half + 0.5, y0 + py + dy + half + 0.5])
+    return best_xy, best
+
+
+def _grey(video, f, cache):
+    g = cache.get(f)
+    if g is None:
+        g = to_grey_uint8(np.asarray(video[f]))
+        cache.clear() if len(cache) > 4 else None
+        cache[f] = g
+    return g
+
+
+def track_keypoints(video, keypoints, frames, *, write: bool = True, progress: bool = False,
+                    **options) -> KeypointResult:
+    """Track keypoints along consecutive ``frames`` of ``video``.
+
+    Parameters
+    ----------
+    video : sequence of frames
+        ``video[i]`` RGB ``(h, w, 3)`` or grey ``(h, w)`` uint8.
+    keypoints : KeypointTrack or sequence of KeypointTrack
+        Each must exist at ``frames[0]``; changed in place (one undo step each)
+        unless ``write=False``.
+    frames : range or sequence of int
+        Consecutive frames, ascending (forward) or descending (backward); the
+        first is the starting point. ``USER`` frames met on the way are kept
+        and tracking continues from them.
+    write : bool
+        Write into the tracks; with False the tracks are left alone and the
+        result's table holds the positions (columns ``x``, ``y``).
+    progress : bool
+        Show a ``tqdm.auto`` progress bar.
+    **options
+        Override :data:`KEYPOINT_FLOW` entries: ``win_size`` (LK window, px),
+        ``max_level`` (pyramid levels), ``fb_threshold`` (px), ``patch``
+        (template size, px, odd), ``search`` (re-detection radius, px),
+        ``min_ncc``.
+
+    Returns
+    -------
+    KeypointResult
+        Its table also has ``x`` and ``y`` (the written positions).
+    """
+    import cv2
+    from tqdm.auto import tqdm
+
+    o = _check_options(options)
+    kps = [keypoints] if isinstance(keypoints, KeypointTrack) else list(keypoints)
+    if not kps:
+        raise ValueError("no keypoints to track")
+    for k in kps:
+        if not isinstance(k, KeypointTrack):
+            raise TypeError(f"keypoints must be KeypointTrack objects; got {type(k).__name__}")
+        if k.n_frames != len(video):
+            raise ValueError(f"keypoint {k.name!r} has {k.n_frames} frames; the video has "
+                             f"{len(video)}")
+    order = [int(f) for f in frames]
+    if not order:
+        raise ValueError("frames is empty")
+    steps = np.diff(order)
+    if len(order) > 1 and not ((steps == 1).all() or (steps == -1).all()):
+        raise ValueError("frames must be consecutive, ascending or descending")
+    f0 = order[0]
+    for k in kps:
+        if not k.has_frame(f0):
+            raise ValueError(f"keypoint {k.name!r} is absent in frame {f0}, the first frame")
+    half = o["patch"] // 2
+    win = (o["win_size"], o["win_size"])
+    crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
+    n = len(kps)
+    cur = np.array([k.points[f0] for k in kps])
+    cache: dict = {}
+    g_prev = _grey(video, f0, cache)
+    ref_f = [f0] * n
+    ref_t = [_patch(g_prev, cur[i], half) for i in range(n)]
+    out = {i: ([], [], [], [], []) for i in range(n)}  # frames, xy, conf, fb, ncc
+    rows = []
+    for f in tqdm(order[1:], disable=not progress, desc="keypoints", leave=False):
+        g = _grey(video, f, cache)
+        p0 = cur.astype(np.float32).reshape(-1, 1, 2) - 0.5
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(g_prev, g, p0, p0.copy(), winSize=win,
+                                              maxLevel=o["max_level"], criteria=crit,
+                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        p2, st2, _ = cv2.calcOpticalFlowPyrLK(g, g_prev, p1, p0.copy(), winSize=win,
+                                              maxLevel=o["max_level"], criteria=crit,
+                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        fb = np.linalg.norm((p2 - p0).reshape(-1, 2), axis=1)
+        ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+        new = p1.reshape(-1, 2).astype(np.float64) + 0.5
+        for i, k in enumerate(kps):
+            if k.status[f] == FrameStatus.USER:  # the user's frame: continue from it
+                cur[i] = k.points[f]
+                ref_f[i], ref_t[i] = f, _patch(g, cur[i], half)
+                continue
+            prev_t = _patch(g_prev, cur[i], half)
+            cand = new[i] if ok[i] and np.isfinite(new[i]).all() else None
+            fb_i = float(fb[i]) if cand is not None else float("nan")
+            score = float("nan")
+            if cand is not None:
+                here = _patch(g, cand, half)
+                score = np.nanmax([_ncc(here, prev_t), _ncc(here, ref_t[i])]) \
+                    if here is not None else float("nan")
+            redetected = False
+            if cand is None or not fb_i <= o["fb_threshold"] or not score >= o["min_ncc"]:
+                best_xy, best = (None, -1.0) if prev_t is None else _search(
+                    g, prev_t, [cand, cur[i]], o["search"])
+                if best_xy is not None and (not np.isfinite(score) or best > score + 0.05):
+                    cand, score, redetected = best_xy, best, True
+            if cand is None:
+                cand = cur[i].copy()  # nothing better: stay, with zero confidence
+                score = 0.0
+            if redetected:
+                conf = 0.9 * max(score, 0.0)
+                fb_i = float("nan")
+            else:
+                conf = max(float(np.nan_to_num(score)), 0.0) * math.exp(
+                    -np.nan_to_num(fb_i, nan=10 * o["fb_threshold"]) / o["fb_threshold"])
+            cur[i] = cand
+            fr, xy, cf, fbs, nc = out[i]
+            fr.append(f)
+            xy.append(cand.copy())
+            cf.append(min(max(conf, 0.0), 1.0))
+            fbs.append(fb_i)
+            nc.append(score)
+            rows.append((f, k.name, fb_i, score, redetected, cf[-1], cand[0], cand[1]))
+        g_prev = g
+    if write:
+        for i, k in enumerate(kps):
+            fr, xy, cf, fbs, nc = out[i]
+            if fr:
+                k._write_frames(fr, np.array(xy), FrameStatus.TRACKED, "track",
+                                confidence=cf, fb_error=fbs, ncc=nc)
+    table = pd.DataFrame(rows, columns=["frame", "keypoint", "fb_error", "ncc", "redetected",
+                                        "confidence", "x", "y"])
+    return KeypointResult(table, order)

@@ -148,6 +148,9 @@ class Project:
         self.view = ViewState()
         self._observers: list[Callable[[set[str]], None]] = []
         self._edit_marks: dict[str, int] = {}
+        self.keypoints: dict = {}  # name -> KeypointTrack
+        self.distinct = None  # DistinctFrames or None: work on distinct pictures only
+        self._between_done: dict = {}  # name -> span signatures of the last between-keys run
 
     # ------------------------------------------------------------------ events
     def observe(self, callback: Callable[[set[str]], None]) -> None:
@@ -480,9 +483,13 @@ class Project:
         predict: str = "flow",
         progress: bool = True,
         should_stop: Callable[[], bool] | None = None,
+        between_keys: bool = False,
+        keypoints: Iterable[str] | None = None,
+        distinct: bool | None = None,
+        warn: bool = True,
         **kwargs,
     ):
-        """Track contours through frames (see :func:`fauna_nb.contours.track`).
+        """Track contours (and keypoints) through frames (see :func:`fauna_nb.contours.track`).
 
         Parameters
         ----------
@@ -492,18 +499,71 @@ class Project:
             Frame range; ``start`` defaults to the current frame, ``stop`` to
             the end (forward) or the beginning (backward) of the clip.
         direction : {"forward", "backward"}
-        predict : {"flow", "copy", "extrapolate"}
+        predict : {"flow", "copy", "extrapolate", "model"}
+            ``"model"`` places each frame's contours from the pulled model's
+            pose extrapolated in time (see :meth:`predict_from_model`).
+        between_keys : bool
+            Fill every frame between (and beyond) the user's key frames, tracking
+            forward from each key frame and backward from the next and blending
+            the two (see :func:`fauna_nb.contours.keyframes.track_between_keys`).
+            Only spans whose key frames changed since the last such run are
+            tracked again. ``start``/``stop``/``direction`` are then ignored.
+        keypoints : iterable of str, optional
+            Keypoints to track too; default all of :attr:`keypoints` (none when
+            there are none). Pass ``[]`` to track contours only.
+        distinct : bool, optional
+            Step between distinct pictures only (repeated frames get their
+            picture's result); default: when :meth:`set_distinct_frames` was called.
+        warn : bool
+            After tracking, warn (``TrackingQualityWarning``) naming the
+            contour- and keypoint-frames that need the user.
+
+        Returns
+        -------
+        TrackResult or BetweenKeysResult
+            With ``between_keys`` a :class:`~fauna_nb.contours.keyframes.BetweenKeysResult`.
         """
         from .contours import track as track_contours
+        from .contours.quality import warn_attention
 
-        names = list(self.tracks) if names is None else list(names)
+        kp_names = list(self.keypoints) if keypoints is None else list(keypoints)
+        kps = [self._keypoint(n) for n in kp_names]
+        names = (list(self.tracks) if names is None else list(names))
         tracks = [self._track(n) for n in names]
-        if not tracks:
+        if not tracks and not kps:
             raise ValueError("there are no contours to track: draw one first")
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct and self.distinct is None:
+            self.set_distinct_frames()
+        if between_keys:
+            from .contours.keyframes import track_between_keys
+
+            kp_opt = kwargs.pop("keypoint_options", None)
+            if predict == "model":
+                raise ValueError("predict='model' is for forward/backward runs, not "
+                                 "between_keys (the key frames already fix both ends)")
+            opts = dict(kwargs, predict=predict)
+            done = {n: self._between_done.get(n, set()) for n in names + kp_names}
+            result = track_between_keys(
+                self.video, tracks + kps, distinct=self.distinct if use_distinct else None,
+                edges=self._processed, done=done, contour_options=opts,
+                keypoint_options=kp_opt, progress=progress)
+            self._between_done.update(result.signatures)
+            self.provenance.append({"step": "track_between_keys", "contours": names,
+                                    "keypoints": kp_names, "distinct": use_distinct,
+                                    "skipped_spans": result.skipped})
+            self._notify("contours", "keypoints")
+            if warn:
+                warn_attention(tracks + kps, stacklevel=2)
+            return result
+        if use_distinct or predict == "model" or not tracks:
+            return self._track_stepwise(tracks, kps, start, stop, direction, predict,
+                                        use_distinct, progress, warn, kwargs)
         start = self.view.frame if start is None else self._check_frame(start)
         if stop is None:
             stop = self.n_frames - 1 if direction == "forward" else 0
         frames = range(start, stop + 1) if direction == "forward" else range(start, stop - 1, -1)
+        kp_opt = kwargs.pop("keypoint_options", None)
         result = track_contours(
             self.video,
             tracks,
@@ -523,8 +583,200 @@ class Project:
                 "predict": predict,
             }
         )
-        self._notify("contours")
+        if kps:
+            self._track_keypoints_range(kps, frames, kp_opt)
+        self._notify("contours", "keypoints")
+        if warn:
+            warn_attention(tracks + kps, stacklevel=2)
         return result
+
+    def _track_keypoints_range(self, kps, frames, options=None) -> None:
+        from .contours.keypoints import track_keypoints
+
+        frames = list(frames)
+        for k in kps:
+            users = k.user_frames()
+            d = 1 if len(frames) < 2 or frames[1] > frames[0] else -1
+            if k.has_frame(frames[0]):
+                track_keypoints(self.video, k, frames, **(options or {}))
+                continue
+            before = users[users < frames[0]] if d == 1 else users[users > frames[0]]
+            if before.size:
+                f0 = int(before[-1] if d == 1 else before[0])
+                track_keypoints(self.video, k, range(f0, frames[-1] + d, d), **(options or {}))
+
+    def _track_stepwise(self, tracks, kps, start, stop, direction, predict, use_distinct,
+                        progress, warn, kwargs):
+        """Forward/backward run over distinct pictures and/or with model prediction."""
+        from .contours import Tracker
+        from .contours.keyframes import FrameSubset
+        from .contours.keypoints import track_keypoints
+        from .contours.quality import warn_attention
+
+        n = self.n_frames
+        start = self.view.frame if start is None else self._check_frame(start)
+        if stop is None:
+            stop = n - 1 if direction == "forward" else 0
+        d = 1 if direction == "forward" else -1
+        if use_distinct:
+            idx, group = self.distinct.first, self.distinct.group
+        else:
+            idx, group = np.arange(n), np.arange(n)
+        g0, g1 = int(group[start]), int(group[stop])
+        kp_opt = kwargs.pop("keypoint_options", None)
+        if predict == "model":
+            self._track_with_model(tracks, range(start, stop + d, d), kwargs, progress)
+            result = None
+        else:
+            sub_v = FrameSubset(self.video, idx)
+            sub_e = FrameSubset(self._processed, idx)
+            result = None
+            if tracks:
+                subs = []
+                for t in tracks:
+                    sub = ContourTrack(t.name, len(idx), closed=t.closed, color=t.color)
+                    sub.points = t.points[idx].copy()
+                    sub.status = t.status[idx].copy()
+                    sub.occluded = t.occluded[idx].copy()
+                    subs.append(sub)
+                tracker = Tracker(sub_v, edges=sub_e, predict=predict, progress=progress,
+                                  **kwargs)
+                result = tracker.track(subs, range(g0, g1 + d, d))
+                for t, sub in zip(tracks, subs, strict=True):
+                    self._write_from_groups(t, sub, group, g0, g1, d)
+        for k in kps:
+            sub = k.__class__(k.name, len(idx), color=k.color)
+            sub.points, sub.status = k.points[idx].copy(), k.status[idx].copy()
+            if sub.has_frame(g0):
+                track_keypoints(FrameSubset(self.video, idx), sub, range(g0, g1 + d, d),
+                                **(kp_opt or {}))
+                fr = [j for j in range(n) if (group[j] - g0) * d > 0 and (g1 - group[j]) * d
+                      >= 0 and k.status[j] != FrameStatus.USER]
+                if fr:
+                    gs = group[fr]
+                    k._write_frames(fr, sub.points[gs], FrameStatus.TRACKED, "track",
+                                    confidence=sub.confidence[gs], fb_error=sub.fb_error[gs],
+                                    ncc=sub.ncc[gs])
+        self.provenance.append({"step": "track", "contours": [t.name for t in tracks],
+                                "keypoints": [k.name for k in kps], "start": int(start),
+                                "stop": int(stop), "predict": predict,
+                                "distinct": bool(use_distinct)})
+        self._notify("contours", "keypoints")
+        if warn:
+            warn_attention(tracks + kps, stacklevel=3)
+        return result
+
+    @staticmethod
+    def _write_from_groups(t, sub, group, g0, g1, d) -> None:
+        """Copy a distinct-picture sub-track's tracked frames to every video frame."""
+        fr = [j for j in range(len(group)) if (group[j] - g0) * d > 0
+              and (g1 - group[j]) * d >= 0 and t.status[j] != FrameStatus.USER
+              and sub.status[group[j]] == FrameStatus.TRACKED]
+        if not fr:
+            return
+        gs = group[fr]
+        t._write_frames(np.array(fr), sub.points[gs], FrameStatus.TRACKED, sub.occluded[gs],
+                        "track")
+        for name in ("converged", "iterations", "residual", "edge", "fb_error", "confidence"):
+            getattr(t.quality, name)[fr] = getattr(sub.quality, name)[gs]
+
+    # ------------------------------------------------------------------ keypoints
+    def _keypoint(self, name: str):
+        try:
+            return self.keypoints[name]
+        except KeyError:
+            raise KeyError(f"no keypoint named {name!r}; keypoints: {list(self.keypoints)}"
+                           ) from None
+
+    def new_keypoint(self, xy, *, name: str | None = None, frame: int | None = None,
+                     color: str | None = None):
+        """Add a keypoint placed by the user at ``xy`` (pixels) in ``frame`` (a key frame).
+
+        Returns the new :class:`~fauna_nb.contours.keypoints.KeypointTrack`.
+        """
+        from .contours.keypoints import KeypointTrack
+
+        f = self._check_frame(frame)
+        if name is None:
+            k = len(self.keypoints) + 1
+            while f"keypoint{k}" in self.keypoints:
+                k += 1
+            name = f"keypoint{k}"
+        if name in self.keypoints or name in self.tracks:
+            raise ValueError(f"a contour or keypoint named {name!r} exists already")
+        color = color or PALETTE[(len(self.keypoints) + 4) % len(PALETTE)]
+        kp = KeypointTrack.from_points(name, self.n_frames, f, xy, color=color)
+        self.keypoints[name] = kp
+        self._notify("keypoints")
+        return kp
+
+    def move_keypoint(self, name: str, xy, *, frame: int | None = None) -> None:
+        """Set or correct a keypoint in a frame; the frame becomes a key (``USER``) frame."""
+        self._keypoint(name).move_point(self._check_frame(frame), xy)
+        self._notify("keypoints")
+
+    def remove_keypoint(self, name: str):
+        """Remove a keypoint (returned, so it can be put back)."""
+        kp = self.keypoints.pop(self._keypoint(name).name)
+        self._between_done.pop(name, None)
+        self._notify("keypoints")
+        return kp
+
+    def undo_keypoint(self, name: str) -> str | None:
+        """Undo the last edit or tracking run of a keypoint."""
+        label = self._keypoint(name).undo()
+        self._notify("keypoints")
+        return label
+
+    def key_frames(self, name: str) -> np.ndarray:
+        """The frames where the user set or corrected a contour or keypoint (its key frames)."""
+        t = self.keypoints[name] if name in self.keypoints else self._track(name)
+        return t.user_frames()
+
+    # ------------------------------------------------------------------ attention
+    def needs_attention(self, names: Iterable[str] | None = None, *,
+                        min_confidence: float = 0.5):
+        """Tracked contour- and keypoint-frames that need the user (a DataFrame).
+
+        See :func:`fauna_nb.contours.quality.needs_attention`: one row per
+        (name, frame) with ``kind``, ``reason`` and ``confidence``.
+        """
+        from .contours.quality import needs_attention
+
+        return needs_attention(self._attention_tracks(names), min_confidence=min_confidence)
+
+    def next_attention_frame(self, frame: int | None = None, *,
+                             names: Iterable[str] | None = None,
+                             min_confidence: float = 0.5) -> int | None:
+        """The next frame after ``frame`` (default: the current one) that needs the user.
+
+        Wraps around to the start; None when no frame needs attention.
+        """
+        from .contours.quality import next_attention_frame
+
+        f = self.view.frame if frame is None else self._check_frame(frame)
+        return next_attention_frame(self._attention_tracks(names), f,
+                                    min_confidence=min_confidence)
+
+    def _attention_tracks(self, names):
+        if names is None:
+            return list(self.tracks.values()) + list(self.keypoints.values())
+        return [self.keypoints[n] if n in self.keypoints else self._track(n) for n in names]
+
+    # ------------------------------------------------------------------ repeated frames
+    def set_distinct_frames(self, threshold: float | None = 10.0):
+        """Work on distinct pictures only (track, pull, tabulate); None switches it off.
+
+        Returns the :class:`~fauna_nb.video.distinct.DistinctFrames` (or None).
+        """
+        if threshold is None:
+            self.distinct = None
+        else:
+            from .video.distinct import distinct_frames
+
+            self.distinct = distinct_frames(self.video, threshold)
+        self._notify("frames")
+        return self.distinct
 
     # ------------------------------------------------------------------ model
     def set_skeleton(self, skeleton: Skeleton) -> None:

@@ -1,0 +1,355 @@
+"""The key-frame workflow: track between the user's frames, both ways, and blend.
+
+The user sets or corrects a contour or keypoint at a few frames (``USER``
+frames, the *key frames*). For every span between two consecutive key frames
+``a < b``:
+
+1. a forward run tracks from ``a`` to ``b`` (estimate ``F``) and a backward run
+   from ``b`` to ``a`` (estimate ``B``), each ignoring the other key frame;
+2. each run's *drift* is removed: the forward run ends at ``F_b`` where the user
+   says ``K_b``, so frame ``t`` gets ``F_t + u (K_b - F_b)`` with
+   ``u = (t - a) / (b - a)``; the backward run likewise with ``(1 - u)``;
+3. the two are blended by distance in time: ``(1 - u) F' + u B'`` (keypoints
+   also weight each run by its confidence), so a correction at a key frame
+   propagates both ways and the result meets both key frames exactly.
+
+Before the first key frame only the backward run exists, after the last only
+the forward one. With ``distinct`` (a :class:`~fauna_nb.video.distinct.DistinctFrames`)
+tracking steps between distinct pictures only and repeated frames get the
+result of their picture.
+
+Each span has a *signature* (its key frames and their contents); pass the
+signatures of a previous run as ``done`` and only spans whose key frames
+changed are tracked again: after an edit only the affected spans are re-tracked.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .keypoints import KeypointTrack, track_keypoints
+from .quality import contour_confidence
+from .track import ContourTrack, FrameStatus
+
+__all__ = ["BetweenKeysResult", "FrameSubset", "blend_estimates", "key_spans",
+           "track_between_keys"]
+
+
+class FrameSubset:
+    """Sequence view of some frames of a video: ``sub[i] = video[indices[i]]``."""
+
+    def __init__(self, video, indices):
+        self.video = video
+        self.indices = np.asarray(indices, dtype=int)
+        self.fps = getattr(video, "fps", 1.0)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i):
+        return self.video[int(self.indices[i])]
+
+
+def key_spans(key_frames, n_frames: int) -> list[tuple[int | None, int | None]]:
+    """Spans to fill between sorted key frames of a sequence of ``n_frames``.
+
+    Returns ``(a, b)`` pairs: ``(None, k0)`` before the first key, ``(a, b)``
+    between keys with a gap, ``(k_last, None)`` after the last key.
+    """
+    k = sorted(int(f) for f in key_frames)
+    if not k:
+        return []
+    out: list[tuple[int | None, int | None]] = []
+    if k[0] > 0:
+        out.append((None, k[0]))
+    out += [(a, b) for a, b in zip(k[:-1], k[1:], strict=True) if b - a > 1]
+    if k[-1] < n_frames - 1:
+        out.append((k[-1], None))
+    return out
+
+
+def blend_estimates(forward, backward, a: int, b: int, key_a, key_b, *, drift: bool = True,
+                    w_forward=None, w_backward=None) -> tuple[np.ndarray, np.ndarray]:
+    """Blend forward and backward estimates of the frames strictly between ``a`` and ``b``.
+
+    Parameters
+    ----------
+    forward : numpy.ndarray, shape (b - a, ..., 2)
+        Forward estimates of frames ``a + 1 .. b`` (the last one is the forward
+        run's answer at key frame ``b``).
+    backward : numpy.ndarray, shape (b - a, ..., 2)
+        Backward estimates of frames ``a .. b - 1`` (the first is at ``a``).
+    key_a, key_b : numpy.ndarray, shape (..., 2)
+        The user's positions at ``a`` and ``b``.
+    drift : bool
+        Remove each run's drift (its error at the far key frame), spread
+        linearly in time.
+    w_forward, w_backward : array_like, shape (b - a - 1, ...), optional
+        Extra weights (e.g. tracking confidence) of each run per frame; the
+        time weights ``1 - u`` and ``u`` are multiplied by them.
+
+    Returns
+    -------
+    blended : numpy.ndarray, shape (b - a - 1, ..., 2)
+    disagreement : numpy.ndarray, shape (b - a - 1, ...)
+        Distance (px) between the (drift-corrected) forward and backward estimates.
+    """
+    n = b - a
+    fw = np.asarray(forward, dtype=np.float64)
+    bw = np.asarray(backward, dtype=np.float64)
+    u = (np.arange(1, n) / n).reshape((-1,) + (1,) * (fw.ndim - 1))
+    f_in, b_in = fw[:-1], bw[1:]
+    if drift:
+        f_in = f_in + u * (np.asarray(key_b) - fw[-1])
+        b_in = b_in + (1 - u) * (np.asarray(key_a) - bw[0])
+    wf = (1 - u)[..., 0]
+    wb = u[..., 0]
+    if w_forward is not None:
+        wf = wf * np.maximum(np.asarray(w_forward, dtype=float), 1e-3)
+    if w_backward is not None:
+        wb = wb * np.maximum(np.asarray(w_backward, dtype=float), 1e-3)
+    s = wf + wb
+    out = (wf[..., None] * f_in + wb[..., None] * b_in) / s[..., None]
+    return out, np.linalg.norm(f_in - b_in, axis=-1)
+
+
+@dataclass(eq=False)
+class BetweenKeysResult:
+    """What :func:`track_between_keys` did.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per (track, tracked distinct frame): ``name``, ``kind``,
+        ``frame`` (video frame), ``span`` (``"a-b"`` in video frames, ``a`` or
+        ``b`` empty at the clip's ends), ``confidence``, ``fb_error`` (px:
+        forward-backward disagreement), ``converged`` (contours; NaN for keypoints).
+    signatures : dict
+        name -> set of span signatures now tracked (pass as ``done`` next time).
+    skipped : int
+        Spans left alone because they were tracked before and their key frames
+        did not change.
+    """
+
+    table: pd.DataFrame
+    signatures: dict = field(default_factory=dict)
+    skipped: int = 0
+
+
+def _sub_keys(track, group, n_sub):
+    """Per distinct picture: the user's points (first USER frame in it) or None."""
+    keys = {}
+    for f in track.user_frames():
+        g = int(group[f])
+        if g not in keys:
+            keys[g] = np.array(track.points[f], dtype=np.float64)
+    return {g: keys[g] for g in sorted(keys) if g < n_sub}
+
+
+def _signature(track, a, b, keys) -> str:
+    h = hashlib.sha1(f"{type(track).__name__}:{a}:{b}:".encode())
+    for g in (a, b):
+        if g is not None:
+            h.update(np.ascontiguousarray(keys[g]).tobytes())
+    return h.hexdigest()
+
+
+def _run_contour(tracker, track, n_sub, start, stop, key_pts, d):
+    """Track a one-key sub-track from ``start`` over ``start + d .. stop``; arrays out."""
+    sub = ContourTrack(track.name, n_sub, closed=track.closed, color=track.color, max_undo=0)
+    sub.set_frame(start, key_pts)
+    res = tracker.track(sub, range(start, stop + d, d))
+    fr = np.arange(start + d, stop + d, d)
+    conv = sub.quality.converged[fr]
+    edge = sub.quality.edge[fr]
+    return sub.points[fr], conv, edge, res
+
+
+def _run_keypoint(video_sub, track, n_sub, start, stop, key_xy, d, options):
+    sub = KeypointTrack(track.name, n_sub, max_undo=0)
+    sub.set_frame(start, key_xy)
+    track_keypoints(video_sub, sub, range(start, stop + d, d), **options)
+    fr = np.arange(start + d, stop + d, d)
+    return sub.points[fr], sub.confidence[fr]
+
+
+def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=None,
+                       done: dict | None = None, drift: bool = True, contour_options=None,
+                       keypoint_options=None, progress: bool = False) -> BetweenKeysResult:
+    """Fill every frame between (and beyond) the user's key frames, both ways.
+
+    Parameters
+    ----------
+    video : sequence of frames
+        ``video[i]`` RGB uint8 (e.g. :func:`fauna_nb.open_video`).
+    tracks : iterable of ContourTrack / KeypointTrack
+        Each needs at least one ``USER`` frame; changed in place, one undo
+        step each (label ``"track_between_keys"``). ``USER`` frames are never
+        changed.
+    distinct : DistinctFrames, optional
+        Track between distinct pictures only (see :mod:`fauna_nb.video.distinct`);
+        a key frame stands for its whole picture.
+    pipeline, edges
+        Edge images for the contours (see :class:`~fauna_nb.contours.Tracker`).
+    done : dict, optional
+        ``name -> set`` of span signatures of a previous run
+        (:attr:`BetweenKeysResult.signatures`): those spans are skipped when
+        unchanged.
+    drift : bool
+        Remove each run's drift at the far key frame (see :func:`blend_estimates`).
+    contour_options : dict, optional
+        :class:`~fauna_nb.contours.Tracker` settings (``forces``, ``predict``, ``flow``...).
+    keypoint_options : dict, optional
+        :func:`~fauna_nb.contours.keypoints.track_keypoints` options.
+    progress : bool
+        Progress bars.
+
+    Returns
+    -------
+    BetweenKeysResult
+    """
+    from .tracker import Tracker
+
+    tracks = list(tracks.values()) if isinstance(tracks, dict) else list(tracks)
+    if not tracks:
+        raise ValueError("no tracks to fill")
+    n = len(video)
+    if distinct is not None:
+        if distinct.n_frames != n:
+            raise ValueError(f"distinct describes {distinct.n_frames} frames; the video has {n}")
+        idx, group = np.asarray(distinct.first), np.asarray(distinct.group)
+    else:
+        idx, group = np.arange(n), np.arange(n)
+    n_sub = len(idx)
+    video_sub = FrameSubset(video, idx)
+    tracker = None
+    kp_opt = dict(keypoint_options or {})
+    done = {} if done is None else done
+    rows, sigs, skipped = [], {}, 0
+    for t in tracks:
+        if not isinstance(t, (ContourTrack, KeypointTrack)):
+            raise TypeError(f"expected ContourTrack or KeypointTrack; got {type(t).__name__}")
+        if t.n_frames != n:
+            raise ValueError(f"{t.name!r} has {t.n_frames} frames; the video has {n}")
+        keys = _sub_keys(t, group, n_sub)
+        if not keys:
+            raise ValueError(f"{t.name!r} has no USER (key) frame to track from")
+        is_kp = isinstance(t, KeypointTrack)
+        if not is_kp and tracker is None:
+            if edges is None:
+                if pipeline is None:
+                    from fauna_nb.image import edge_pipeline
+
+                    pipeline = edge_pipeline()
+                edges = pipeline.on(video) if hasattr(pipeline, "on") else None
+                if edges is None:
+                    raise TypeError("pipeline must have .on(video)")
+            opts = dict(contour_options or {})
+            opts.setdefault("progress", False)
+            tracker = Tracker(video_sub, edges=FrameSubset(edges, idx), **opts)
+        sigs[t.name] = set()
+        shape = (2,) if is_kp else (t.n_points, 2)
+        res_pts = {}  # sub frame -> (points, confidence, fb, converged, span)
+        for a, b in key_spans(keys, n_sub):
+            sig = _signature(t, a, b, keys)
+            sigs[t.name].add(sig)
+            lo = 0 if a is None else a + 1
+            hi = n_sub - 1 if b is None else b - 1
+            span_frames = np.flatnonzero((group >= lo) & (group <= hi))
+            if sig in done.get(t.name, set()) and (t.status[span_frames]
+                                                   != FrameStatus.ABSENT).all():
+                skipped += 1
+                continue
+            label = (f"{'' if a is None else int(idx[a])}-"
+                     f"{'' if b is None else int(idx[b])}")
+            fw = bw = None
+            if a is not None:
+                stop = n_sub - 1 if b is None else b
+                if is_kp:
+                    fw = _run_keypoint(video_sub, t, n_sub, a, stop, keys[a], 1, kp_opt)
+                else:
+                    fw = _run_contour(tracker, t, n_sub, a, stop, keys[a], 1)
+            if b is not None:
+                stop = 0 if a is None else a
+                if is_kp:
+                    bw = _run_keypoint(video_sub, t, n_sub, b, stop, keys[b], -1, kp_opt)
+                else:
+                    bw = _run_contour(tracker, t, n_sub, b, stop, keys[b], -1)
+                bw = tuple(x[::-1] if isinstance(x, np.ndarray) else x for x in bw)
+            frames = np.arange(lo, hi + 1)
+            if fw is not None and bw is not None:
+                if is_kp:
+                    pts, dis = blend_estimates(fw[0], bw[0], a, b, keys[a], keys[b],
+                                               drift=drift, w_forward=fw[1][:-1],
+                                               w_backward=bw[1][1:])
+                    conf = np.maximum(fw[1][:-1], bw[1][1:]) * np.exp(-dis / 4.0)
+                    conv = np.full(len(frames), np.nan)
+                    fb = dis
+                else:
+                    pts, dis = blend_estimates(fw[0], bw[0], a, b, keys[a], keys[b],
+                                               drift=drift)
+                    fb = dis.mean(axis=1)
+                    conv = np.minimum(fw[1][:-1], bw[1][1:])
+                    edge = np.nanmean([fw[2][:-1], bw[2][1:]], axis=0)
+                    conf = contour_confidence(conv, edge, fb)
+            else:
+                one = fw if fw is not None else bw
+                sl = slice(None) if fw is not None else slice(None)
+                pts = one[0][sl]
+                fb = np.full(len(frames), np.nan)
+                if is_kp:
+                    conf, conv = one[1][sl], np.full(len(frames), np.nan)
+                else:
+                    conv = one[1][sl]
+                    conf = contour_confidence(conv, one[2][sl], np.nan)
+            for m, g in enumerate(frames):
+                res_pts[int(g)] = (pts[m].reshape(shape), float(conf[m]), float(fb[m]),
+                                   float(conv[m]), label)
+        if not res_pts:
+            continue
+        # write back to every video frame of the tracked pictures (one undo step)
+        out_f, out_p, out_q = [], [], []
+        copies = []
+        for j in range(n):
+            g = int(group[j])
+            if t.status[j] == FrameStatus.USER:
+                continue
+            if g in res_pts:
+                out_f.append(j)
+                out_p.append(res_pts[g][0])
+                out_q.append(res_pts[g][1:4])
+            elif g in keys and g not in res_pts:
+                copies.append(j)
+        for g, (_p, c, fbe, cv, label) in res_pts.items():
+            rows.append((t.name, "keypoint" if is_kp else "contour", int(idx[g]), label, c,
+                         fbe, cv))
+        _write_back(t, out_f, out_p, out_q, copies, keys, group)
+    table = pd.DataFrame(rows, columns=["name", "kind", "frame", "span", "confidence",
+                                        "fb_error", "converged"])
+    return BetweenKeysResult(table.sort_values(["name", "frame"]).reset_index(drop=True),
+                             sigs, skipped)
+
+
+def _write_back(t, frames, pts, qual, copies, keys, group):
+    """One undo step: tracked frames, plus repeats of a key frame's picture (``COPIED``)."""
+    allf = list(frames) + list(copies)
+    if not allf:
+        return
+    pts = list(pts) + [keys[int(group[j])] for j in copies]
+    status = np.array([FrameStatus.TRACKED] * len(frames) + [FrameStatus.COPIED] * len(copies),
+                      dtype=np.int8)
+    q = np.array(list(qual) + [(1.0, 0.0, 1.0)] * len(copies), dtype=float).reshape(-1, 3)
+    fr = np.array(allf)
+    if isinstance(t, KeypointTrack):
+        t._write_frames(fr, np.array(pts), FrameStatus.TRACKED, "track_between_keys",
+                        confidence=q[:, 0], fb_error=q[:, 1], ncc=np.nan)
+        t.status[fr] = status
+    else:
+        t._write_frames(fr, np.array(pts), FrameStatus.TRACKED, t.occluded[fr],
+                        "track_between_keys")
+        t.status[fr] = status
+        t.quality.set(fr, confidence=q[:, 0], fb_error=q[:, 1], converged=q[:, 2])

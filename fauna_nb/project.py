@@ -666,6 +666,85 @@ class Project:
             warn_attention(tracks + kps, stacklevel=3)
         return result
 
+    def _track_with_model(self, tracks, frames, kwargs, progress) -> None:
+        """``predict="model"``: the loop track -> pull -> predict, frame by frame.
+
+        For each frame ``f`` of the walk the model's pose is extrapolated in
+        time from the two previous frames (constant joint-angle and root
+        velocity; the previous pose alone at the start), every anchored vertex
+        is projected in that pose and in the previous frame's pose, and each
+        contour is predicted as its previous points moved by those projected
+        displacements. The contours relax on frame ``f``'s edges, then the
+        model is pulled in frame ``f`` alone, which gives the pose the next
+        prediction extrapolates from. The pulled poses are kept in
+        :attr:`motion`.
+        """
+        from .capture import pull as pull_model
+        from .contours import Tracker
+
+        missing = [t.name for t in tracks if t.name not in self.anchors]
+        if missing:
+            raise ValueError(f"predict='model' needs anchored contours; not anchored: "
+                             f"{missing} (anchor them in a frame first)")
+        frames = list(frames)
+        if len(frames) < 2:
+            return
+        d = 1 if frames[1] > frames[0] else -1
+        motion = self.current_motion()
+        rot = np.array(motion.rotations, dtype=float)
+        root = np.array(motion.root_translation, dtype=float)
+        names = [n for n in self.tracks if n in self.anchors]
+        anchors = self.anchors[names[0]]
+        for n in names[1:]:
+            anchors = anchors.concat(self.anchors[n])
+        sizes = {n: self.tracks[n].n_points for n in names}
+        offsets = dict(zip(names, np.cumsum([0] + [sizes[n] for n in names])[:-1], strict=True))
+
+        def project(r, t):
+            w = forward_kinematics(self.skeleton, Pose(r, t))
+            return self.camera.project(anchors.world_points(w))
+
+        state = {}
+
+        def predictor(f, direction, pred_names, previous):
+            proj_f, proj_p = state["pred"], state["prev"]
+            out = []
+            for name, prev in zip(pred_names, previous, strict=True):
+                k = offsets[name]
+                disp = proj_f[k:k + sizes[name]] - proj_p[k:k + sizes[name]]
+                disp = np.where(np.isfinite(disp), disp, 0.0)
+                out.append(prev + disp)
+            return out
+
+        opts = dict(kwargs)
+        opts.setdefault("progress", False)
+        tracker = Tracker(self.video, edges=self._processed, predict=predictor, **opts)
+        settings = self.pull_settings
+        walked = {frames[0]}
+        marks = [t.undo_depth for t in tracks]
+        for f in frames[1:]:
+            p, p2 = f - d, f - 2 * d
+            if p2 in walked and 0 <= p2 < self.n_frames:
+                r_pred, t_pred = 2 * rot[p] - rot[p2], 2 * root[p] - root[p2]
+            else:
+                r_pred, t_pred = rot[p].copy(), root[p].copy()
+            state["pred"], state["prev"] = project(r_pred, t_pred), project(rot[p], root[p])
+            tracker.track(tracks, [p, f])
+            rot[f], root[f] = r_pred, t_pred
+            pts = np.concatenate([self.tracks[n].points for n in names], axis=1)
+            kw = {"method": "torque", "frames": [f]}
+            if settings is not None:
+                kw["settings"] = settings
+            res = pull_model(self.skeleton, Motion(rot, root, self.video.fps), pts, anchors,
+                             self.camera, **kw)
+            rot[f] = res.motion.rotations[f]
+            root[f] = res.motion.root_translation[f]
+            walked.add(f)
+        for t, m in zip(tracks, marks, strict=True):  # the whole run is one undo step
+            t.squash_undo(m)
+        self.motion = Motion(rot, root, self.video.fps)
+        self._notify("motion")
+
     @staticmethod
     def _write_from_groups(t, sub, group, g0, g1, d) -> None:
         """Copy a distinct-picture sub-track's tracked frames to every video frame."""

@@ -145,7 +145,7 @@ def _sub_keys(track, group, n_sub):
     keys = {}
     for f in track.user_frames():
         g = int(group[f])
-        if g not in keys:
+        if g >= 0 and g not in keys:
             keys[g] = np.array(track.points[f], dtype=np.float64)
     return {g: keys[g] for g in sorted(keys) if g < n_sub}
 
@@ -169,17 +169,40 @@ def _run_contour(tracker, track, n_sub, start, stop, key_pts, d):
     return sub.points[fr], conv, edge, res
 
 
-def _run_keypoint(video_sub, track, n_sub, start, stop, key_xy, d, options):
-    sub = KeypointTrack(track.name, n_sub, max_undo=0)
-    sub.set_frame(start, key_xy)
-    track_keypoints(video_sub, sub, range(start, stop + d, d), **options)
-    fr = np.arange(start + d, stop + d, d)
-    return sub.points[fr], sub.confidence[fr]
+def _keypoint_runs(video_sub, jobs, n_sub, options):
+    """Run every needed keypoint pass, all keypoints sharing a pass in one call.
+
+    ``jobs`` maps ``(start, stop, d)`` to a list of ``(name, key_xy)``; returns
+    ``(name, start, stop, d) -> (points, confidence)`` of frames ``start + d .. stop``.
+    """
+    out = {}
+    for (start, stop, d), items in jobs.items():
+        subs = []
+        for name, xy in items:
+            sub = KeypointTrack(name, n_sub, max_undo=0)
+            sub.set_frame(start, xy)
+            subs.append(sub)
+        track_keypoints(video_sub, subs, range(start, stop + d, d), **options)
+        fr = np.arange(start + d, stop + d, d)
+        for sub in subs:
+            out[(sub.name, start, stop, d)] = (sub.points[fr], sub.confidence[fr])
+    return out
+
+
+def _span_needed(t, a, b, keys, group, n_sub, done):
+    sig = _signature(t, a, b, keys)
+    lo = 0 if a is None else a + 1
+    hi = n_sub - 1 if b is None else b - 1
+    span_frames = np.flatnonzero((group >= lo) & (group <= hi))
+    needed = not (sig in done.get(t.name, set())
+                  and (t.status[span_frames] != FrameStatus.ABSENT).all())
+    return sig, lo, hi, needed
 
 
 def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=None,
                        done: dict | None = None, drift: bool = True, contour_options=None,
-                       keypoint_options=None, progress: bool = False) -> BetweenKeysResult:
+                       keypoint_options=None, frames=None, weigh_confidence: bool = True,
+                       progress: bool = False) -> BetweenKeysResult:
     """Fill every frame between (and beyond) the user's key frames, both ways.
 
     Parameters
@@ -205,6 +228,11 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         :class:`~fauna_nb.contours.Tracker` settings (``forces``, ``predict``, ``flow``...).
     keypoint_options : dict, optional
         :func:`~fauna_nb.contours.keypoints.track_keypoints` options.
+    weigh_confidence : bool
+        Keypoints: weight each run by its confidence as well as by time.
+    frames : range, optional
+        Work within these video frames only (default the whole clip): key
+        frames outside are ignored and nothing outside is written.
     progress : bool
         Progress bars.
 
@@ -224,12 +252,37 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         idx, group = np.asarray(distinct.first), np.asarray(distinct.group)
     else:
         idx, group = np.arange(n), np.arange(n)
+    if frames is not None:
+        if not isinstance(frames, range) or frames.step != 1 or not (
+                0 <= frames.start < frames.stop <= n):
+            raise ValueError(f"frames must be an ascending range within [0, {n}); got {frames!r}")
+        keep = (idx >= frames.start) & (idx < frames.stop)
+        g_lo = int(np.flatnonzero(keep)[0])
+        idx = idx[keep]
+        group = group - g_lo
+        group = np.where((np.arange(n) >= frames.start) & (np.arange(n) < frames.stop)
+                         & (group >= 0) & (group < len(idx)), group, -1)
     n_sub = len(idx)
     video_sub = FrameSubset(video, idx)
     tracker = None
     kp_opt = dict(keypoint_options or {})
+    weigh = bool(weigh_confidence)
     done = {} if done is None else done
     rows, sigs, skipped = [], {}, 0
+    jobs: dict = {}
+    for t in tracks:  # keypoint passes first, batched: dense flow once per frame pair
+        if not isinstance(t, KeypointTrack) or t.n_frames != n:
+            continue
+        keys = _sub_keys(t, group, n_sub)
+        for a, b in key_spans(keys, n_sub):
+            if not _span_needed(t, a, b, keys, group, n_sub, done)[3]:
+                continue
+            if a is not None:
+                jobs.setdefault((a, n_sub - 1 if b is None else b, 1), []).append(
+                    (t.name, keys[a]))
+            if b is not None:
+                jobs.setdefault((b, 0 if a is None else a, -1), []).append((t.name, keys[b]))
+    kp_runs = _keypoint_runs(video_sub, jobs, n_sub, kp_opt)
     for t in tracks:
         if not isinstance(t, (ContourTrack, KeypointTrack)):
             raise TypeError(f"expected ContourTrack or KeypointTrack; got {type(t).__name__}")
@@ -255,13 +308,9 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         shape = (2,) if is_kp else (t.n_points, 2)
         res_pts = {}  # sub frame -> (points, confidence, fb, converged, span)
         for a, b in key_spans(keys, n_sub):
-            sig = _signature(t, a, b, keys)
+            sig, lo, hi, needed = _span_needed(t, a, b, keys, group, n_sub, done)
             sigs[t.name].add(sig)
-            lo = 0 if a is None else a + 1
-            hi = n_sub - 1 if b is None else b - 1
-            span_frames = np.flatnonzero((group >= lo) & (group <= hi))
-            if sig in done.get(t.name, set()) and (t.status[span_frames]
-                                                   != FrameStatus.ABSENT).all():
+            if not needed:
                 skipped += 1
                 continue
             label = (f"{'' if a is None else int(idx[a])}-"
@@ -270,13 +319,13 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
             if a is not None:
                 stop = n_sub - 1 if b is None else b
                 if is_kp:
-                    fw = _run_keypoint(video_sub, t, n_sub, a, stop, keys[a], 1, kp_opt)
+                    fw = kp_runs[(t.name, a, stop, 1)]
                 else:
                     fw = _run_contour(tracker, t, n_sub, a, stop, keys[a], 1)
             if b is not None:
                 stop = 0 if a is None else a
                 if is_kp:
-                    bw = _run_keypoint(video_sub, t, n_sub, b, stop, keys[b], -1, kp_opt)
+                    bw = kp_runs[(t.name, b, stop, -1)]
                 else:
                     bw = _run_contour(tracker, t, n_sub, b, stop, keys[b], -1)
                 bw = tuple(x[::-1] if isinstance(x, np.ndarray) else x for x in bw)
@@ -284,8 +333,9 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
             if fw is not None and bw is not None:
                 if is_kp:
                     pts, dis = blend_estimates(fw[0], bw[0], a, b, keys[a], keys[b],
-                                               drift=drift, w_forward=fw[1][:-1],
-                                               w_backward=bw[1][1:])
+                                               drift=drift,
+                                               w_forward=fw[1][:-1] if weigh else None,
+                                               w_backward=bw[1][1:] if weigh else None)
                     conf = np.maximum(fw[1][:-1], bw[1][1:]) * np.exp(-dis / 4.0)
                     conv = np.full(len(frames), np.nan)
                     fb = dis
@@ -316,7 +366,7 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         copies = []
         for j in range(n):
             g = int(group[j])
-            if t.status[j] == FrameStatus.USER:
+            if g < 0 or t.status[j] == FrameStatus.USER:
                 continue
             if g in res_pts:
                 out_f.append(j)

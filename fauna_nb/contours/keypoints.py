@@ -49,7 +49,10 @@ _HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
 
 #: default settings of :func:`track_keypoints`
 KEYPOINT_FLOW = {"win_size": 31, "max_level": 4, "fb_threshold": 2.0, "patch": 21,
-                 "search": 40, "min_ncc": 0.7}
+                 "search": 40, "min_ncc": 0.7, "prior": "dis", "refine": False,
+                 "max_refine": 2.0, "redetect": False, "redetect_margin": 0.15}
+
+_PRIORS = ("dis", "none")
 
 
 class KeypointTrack:
@@ -304,7 +307,12 @@ def _check_options(o: dict) -> dict:
         if isinstance(v, bool) or not isinstance(v, Integral) or v < (0 if k == "max_level"
                                                                        else 3):
             raise ValueError(f"{k} must be an integer >= 3 (max_level >= 0); got {v!r}")
-    for k in ("fb_threshold", "min_ncc"):
+    if out["prior"] not in _PRIORS:
+        raise ValueError(f"prior must be one of {_PRIORS}; got {out['prior']!r}")
+    for k in ("redetect", "refine"):
+        if not isinstance(out[k], bool):
+            raise TypeError(f"{k} must be a bool; got {out[k]!r}")
+    for k in ("fb_threshold", "min_ncc", "max_refine", "redetect_margin"):
         if not isinstance(out[k], Real) or not math.isfinite(out[k]):
             raise ValueError(f"{k} must be a finite number; got {out[k]!r}")
     return out
@@ -366,6 +374,38 @@ def _search(img: np.ndarray, template: np.ndarray, centres, radius: int):
             best = float(score)
             best_xy = np.array([x0 + px + dx + half + 0.5, y0 + py + dy + half + 0.5])
     return best_xy, best
+
+
+def _dis_prior(g0, g1, pts, margin: int = 160) -> np.ndarray:
+    """Where dense DIS optical flow (OpenCV, medium preset) moves ``pts`` from g0 to g1.
+
+    Computed on the bounding box of the points grown by ``margin`` px only.
+    DIS finds large displacements (a galloping leg moves tens of pixels between
+    pictures) where a sparse pyramid does not; LK then refines from there.
+    """
+    import cv2
+
+    h, w = g0.shape
+    ok = np.isfinite(pts).all(axis=1)
+    out = pts.copy()
+    if not ok.any():
+        return out
+    lo = np.floor(pts[ok].min(axis=0)).astype(int) - margin
+    hi = np.ceil(pts[ok].max(axis=0)).astype(int) + margin
+    x0, y0 = max(lo[0], 0), max(lo[1], 0)
+    x1, y1 = min(hi[0], w), min(hi[1], h)
+    if x1 - x0 < 16 or y1 - y0 < 16:
+        return out
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    flow = dis.calc(np.ascontiguousarray(g0[y0:y1, x0:x1]),
+                    np.ascontiguousarray(g1[y0:y1, x0:x1]), None)
+    q = (pts[ok] - 0.5 - [x0, y0]).astype(np.float32)
+    fx = cv2.remap(flow[..., 0], q[:, 0].reshape(1, -1), q[:, 1].reshape(1, -1),
+                   cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+    fy = cv2.remap(flow[..., 1], q[:, 0].reshape(1, -1), q[:, 1].reshape(1, -1),
+                   cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+    out[ok] = pts[ok] + np.column_stack([fx, fy])
+    return out
 
 
 def _grey(video, f, cache):
@@ -445,15 +485,37 @@ def track_keypoints(video, keypoints, frames, *, write: bool = True, progress: b
     for f in tqdm(order[1:], disable=not progress, desc="keypoints", leave=False):
         g = _grey(video, f, cache)
         p0 = cur.astype(np.float32).reshape(-1, 1, 2) - 0.5
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(g_prev, g, p0, p0.copy(), winSize=win,
+        guess = p0.copy()
+        if o["prior"] == "dis":
+            guess = (_dis_prior(g_prev, g, cur) - 0.5).astype(np.float32).reshape(-1, 1, 2)
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(g_prev, g, p0, guess.copy(), winSize=win,
                                               maxLevel=o["max_level"], criteria=crit,
                                               flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
         p2, st2, _ = cv2.calcOpticalFlowPyrLK(g, g_prev, p1, p0.copy(), winSize=win,
                                               maxLevel=o["max_level"], criteria=crit,
                                               flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        if not o["refine"]:  # the prior's answer, checked by LK backward
+            p1 = guess
+            st1 = np.ones((n, 1), np.uint8)
+            p2, st2, _ = cv2.calcOpticalFlowPyrLK(g, g_prev, p1, p0.copy(), winSize=win,
+                                                  maxLevel=o["max_level"], criteria=crit,
+                                                  flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
         fb = np.linalg.norm((p2 - p0).reshape(-1, 2), axis=1)
         ok = (st1.ravel() == 1) & (st2.ravel() == 1)
         new = p1.reshape(-1, 2).astype(np.float64) + 0.5
+        if o["prior"] == "dis" and o["refine"]:
+            # LK only polishes the dense flow's answer: a refinement that wanders
+            # off it (onto the background, another leg) is not taken
+            g_xy = guess.reshape(-1, 2).astype(np.float64) + 0.5
+            far = ~(np.linalg.norm(new - g_xy, axis=1) <= o["max_refine"])
+            new[far] = g_xy[far]
+            if far.any():
+                p_back, st_b, _ = cv2.calcOpticalFlowPyrLK(
+                    g, g_prev, (new - 0.5).astype(np.float32).reshape(-1, 1, 2), p0.copy(),
+                    winSize=win, maxLevel=o["max_level"], criteria=crit,
+                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+                fb = np.linalg.norm((p_back - p0).reshape(-1, 2), axis=1)
+                ok = (st_b.ravel() == 1)
         for i, k in enumerate(kps):
             if k.status[f] == FrameStatus.USER:  # the user's frame: continue from it
                 cur[i] = k.points[f]
@@ -468,10 +530,15 @@ def track_keypoints(video, keypoints, frames, *, write: bool = True, progress: b
                 score = np.nanmax([_ncc(here, prev_t), _ncc(here, ref_t[i])]) \
                     if here is not None else float("nan")
             redetected = False
-            if cand is None or not fb_i <= o["fb_threshold"] or not score >= o["min_ncc"]:
+            if o["prior"] == "dis" and cand is None:
+                cand = guess[i, 0].astype(np.float64) + 0.5  # the dense flow's answer
+                fb_i = 10.0 * o["fb_threshold"]
+            if o["redetect"] and (cand is None or not fb_i <= o["fb_threshold"]
+                                  or not score >= o["min_ncc"]):
                 best_xy, best = (None, -1.0) if prev_t is None else _search(
                     g, prev_t, [cand, cur[i]], o["search"])
-                if best_xy is not None and (not np.isfinite(score) or best > score + 0.05):
+                if best_xy is not None and (not np.isfinite(score)
+                                            or best > score + o["redetect_margin"]):
                     cand, score, redetected = best_xy, best, True
             if cand is None:
                 cand = cur[i].copy()  # nothing better: stay, with zero confidence

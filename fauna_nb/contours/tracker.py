@@ -137,8 +137,13 @@ class Tracker:
         when ``forces.hue != 0``.
     forces : Forces, optional
         Force weights and modes; default ``Forces()``.
-    predict : {"flow", "copy", "extrapolate"}
+    predict : {"flow", "copy", "extrapolate"} or callable
         How each frame is predicted from the previous one (see module notes).
+        A callable ``predict(frame, direction, names, previous)`` gets the
+        frame to predict, +1/-1, the contours' names and their ``(n_i, 2)``
+        points in the previous frame of the walk, and returns the predictions
+        (a list of ``(n_i, 2)`` arrays): e.g. the pulled model's pose
+        extrapolated in time (``Project.track(predict="model")``).
     sigma : float
         Smoothing of the edge image before its gradient, pixels.
     max_iter, tol, step, max_step
@@ -180,8 +185,8 @@ class Tracker:
         self.forces = Forces() if forces is None else forces
         if not isinstance(self.forces, Forces):
             raise TypeError(f"forces must be a Forces; got {type(self.forces).__name__}")
-        if predict not in _PREDICT:
-            raise ValueError(f"predict must be one of {_PREDICT}; got {predict!r}")
+        if not callable(predict) and predict not in _PREDICT:
+            raise ValueError(f"predict must be one of {_PREDICT} or a callable; got {predict!r}")
         self.predict = predict
         if video is None and edges is None:
             raise ValueError("give a video, or precomputed edges")
@@ -452,7 +457,7 @@ class Tracker:
                             and np.isfinite(work_pts[j][f2]).all():
                         prev2 = work_pts[j][f2]
                     active.append(j)
-                    if self.predict == "copy":
+                    if self.predict == "copy" or callable(self.predict):
                         preds.append(prev.copy())
                     elif self.predict == "extrapolate":
                         preds.append(prev.copy() if prev2 is None else 2 * prev - prev2)
@@ -460,6 +465,9 @@ class Tracker:
                         preds.append(prev)
                         prev2s.append(prev2)
                     lost.append(0)
+                if active and callable(self.predict):
+                    preds = [np.asarray(p, dtype=np.float64) for p in self.predict(
+                        f, d, [tracks[j].name for j in active], preds)]
                 if active and self.predict == "flow":
                     image = self._frame(f)
                     new_box = self._flow_box(preds, image.shape[:2], box)

@@ -480,7 +480,7 @@ class Project:
         start: int | None = None,
         stop: int | None = None,
         direction: str = "forward",
-        predict: str = "flow",
+        predict: str | None = None,
         progress: bool = True,
         should_stop: Callable[[], bool] | None = None,
         between_keys: bool = False,
@@ -499,7 +499,8 @@ class Project:
             Frame range; ``start`` defaults to the current frame, ``stop`` to
             the end (forward) or the beginning (backward) of the clip.
         direction : {"forward", "backward"}
-        predict : {"flow", "copy", "extrapolate", "model"}
+        predict : {"flow", "copy", "extrapolate", "dense", "model"}, optional
+            Default ``"flow"``.
             ``"model"`` places each frame's contours from the pulled model's
             pose extrapolated in time (see :meth:`predict_from_model`).
         between_keys : bool
@@ -542,7 +543,7 @@ class Project:
             if predict == "model":
                 raise ValueError("predict='model' is for forward/backward runs, not "
                                  "between_keys (the key frames already fix both ends)")
-            opts = dict(kwargs, predict=predict)
+            opts = dict(kwargs, predict=predict or "flow")
             done = {n: self._between_done.get(n, set()) for n in names + kp_names}
             result = track_between_keys(
                 self.video, tracks + kps, distinct=self.distinct if use_distinct else None,
@@ -556,6 +557,7 @@ class Project:
             if warn:
                 warn_attention(tracks + kps, stacklevel=2)
             return result
+        predict = predict or "flow"
         if use_distinct or predict == "model" or not tracks:
             return self._track_stepwise(tracks, kps, start, stop, direction, predict,
                                         use_distinct, progress, warn, kwargs)

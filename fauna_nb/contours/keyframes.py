@@ -303,6 +303,7 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
                     raise TypeError("pipeline must have .on(video)")
             opts = dict(contour_options or {})
             opts.setdefault("progress", False)
+            opts.setdefault("predict", "flow")
             tracker = Tracker(video_sub, edges=FrameSubset(edges, idx), **opts)
         sigs[t.name] = set()
         shape = (2,) if is_kp else (t.n_points, 2)
@@ -342,6 +343,7 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
                 else:
                     pts, dis = blend_estimates(fw[0], bw[0], a, b, keys[a], keys[b],
                                                drift=drift)
+                    pts = _untangled(pts, fw[0][:-1], bw[0][1:], keys[a], keys[b], t.closed)
                     fb = dis.mean(axis=1)
                     conv = np.minimum(fw[1][:-1], bw[1][1:])
                     edge = np.nanmean([fw[2][:-1], bw[2][1:]], axis=0)
@@ -382,6 +384,30 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
                                         "fb_error", "converged"])
     return BetweenKeysResult(table.sort_values(["name", "frame"]).reset_index(drop=True),
                              sigs, skipped)
+
+
+def _untangled(blended, forward, backward, key_a, key_b, closed) -> np.ndarray:
+    """Replace self-crossing blended contours by the nearest non-crossing alternative.
+
+    Tried in turn: the forward or backward estimate nearer in time, the other
+    one, the linear interpolation of the two key frames; the first that does
+    not cross itself is taken (the key frames are the user's, so if neither
+    they nor the runs are simple the blend is kept).
+    """
+    from .contour import self_crossings
+
+    out = np.array(blended, dtype=np.float64)
+    m = len(out)
+    for i in range(m):
+        if not self_crossings(out[i], closed=closed).size:
+            continue
+        u = (i + 1) / (m + 1)
+        near, far = (forward[i], backward[i]) if u <= 0.5 else (backward[i], forward[i])
+        for cand in (near, far, (1 - u) * np.asarray(key_a) + u * np.asarray(key_b)):
+            if not self_crossings(cand, closed=closed).size:
+                out[i] = cand
+                break
+    return out
 
 
 def _write_back(t, frames, pts, qual, copies, keys, group):

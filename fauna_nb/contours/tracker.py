@@ -48,7 +48,7 @@ from .track import ContourTrack, FrameStatus
 
 __all__ = ["TrackResult", "Tracker", "track"]
 
-_PREDICT = ("flow", "copy", "extrapolate")
+_PREDICT = ("flow", "copy", "extrapolate", "dense")
 
 
 @dataclass(eq=False)
@@ -137,8 +137,12 @@ class Tracker:
         when ``forces.hue != 0``.
     forces : Forces, optional
         Force weights and modes; default ``Forces()``.
-    predict : {"flow", "copy", "extrapolate"} or callable
+    predict : {"flow", "copy", "extrapolate", "dense"} or callable
         How each frame is predicted from the previous one (see module notes).
+        ``"dense"``: OpenCV's dense DIS optical flow (medium preset) on the
+        region around the contours, which follows large motions (a galloping
+        leg moves tens of pixels between pictures) that the sparse pyramid
+        loses; slower (about 0.1-0.3 s per frame).
         A callable ``predict(frame, direction, names, previous)`` gets the
         frame to predict, +1/-1, the contours' names and their ``(n_i, 2)``
         points in the previous frame of the walk, and returns the predictions
@@ -457,7 +461,7 @@ class Tracker:
                             and np.isfinite(work_pts[j][f2]).all():
                         prev2 = work_pts[j][f2]
                     active.append(j)
-                    if self.predict == "copy" or callable(self.predict):
+                    if self.predict in ("copy", "dense") or callable(self.predict):
                         preds.append(prev.copy())
                     elif self.predict == "extrapolate":
                         preds.append(prev.copy() if prev2 is None else 2 * prev - prev2)
@@ -465,6 +469,13 @@ class Tracker:
                         preds.append(prev)
                         prev2s.append(prev2)
                     lost.append(0)
+                if active and self.predict == "dense":
+                    from .keypoints import _dis_prior
+
+                    allp = _dis_prior(to_grey_uint8(self._frame(f - d)),
+                                      to_grey_uint8(self._frame(f)), np.concatenate(preds))
+                    cuts = np.cumsum([len(p) for p in preds])[:-1]
+                    preds = [np.ascontiguousarray(p) for p in np.split(allp, cuts)]
                 if active and callable(self.predict):
                     preds = [np.asarray(p, dtype=np.float64) for p in self.predict(
                         f, d, [tracks[j].name for j in active], preds)]

@@ -263,7 +263,7 @@ class KeypointTrack:
         pts = np.asarray(arrays["points"], dtype=np.float64)
         st = np.asarray(arrays["status"])
         if pts.shape != (n, 2) or st.shape != (n,):
-            raise ValueError(f"points must be ({n}, 2) and status ({n},); got {pts.shape}, "
+            raise ValueError(f"points must have shape ({n}, 2) and status ({n},); got {pts.shape}, "
                              f"{st.shape}")
         if not np.isin(st, [int(s) for s in FrameStatus]).all():
             raise ValueError("status contains unknown codes")

@@ -753,13 +753,17 @@ class Project:
         fr = [j for j in range(len(group)) if (group[j] - g0) * d > 0
               and (g1 - group[j]) * d >= 0 and t.status[j] != FrameStatus.USER
               and sub.status[group[j]] == FrameStatus.TRACKED]
-        if not fr:
+        # repeats of the starting picture get its contour (COPIED)
+        copies = [j for j in np.flatnonzero(group == g0) if t.status[j] == FrameStatus.ABSENT
+                  and sub.status[g0] != FrameStatus.ABSENT]
+        if not fr and not copies:
             return
-        gs = group[fr]
-        t._write_frames(np.array(fr), sub.points[gs], FrameStatus.TRACKED, sub.occluded[gs],
-                        "track")
+        allf = np.array(fr + copies, dtype=int)
+        gs = group[allf]
+        t._write_frames(allf, sub.points[gs], FrameStatus.TRACKED, sub.occluded[gs], "track")
+        t.status[copies] = FrameStatus.COPIED
         for name in ("converged", "iterations", "residual", "edge", "fb_error", "confidence"):
-            getattr(t.quality, name)[fr] = getattr(sub.quality, name)[gs]
+            getattr(t.quality, name)[allf] = getattr(sub.quality, name)[gs]
 
     # ------------------------------------------------------------------ keypoints
     def _keypoint(self, name: str):
@@ -1019,12 +1023,35 @@ class Project:
 
         return {s.name: s.segments for s in auto_supersegments(self.skeleton)}
 
-    def pull(self, *, method: str = "torque", frames=None, settings=None):
+    def pull(self, *, method: str = "torque", frames=None, settings=None,
+             distinct: bool | None = None):
         """Pull the model to the anchored contours in every frame.
 
         Returns the :class:`fauna_nb.capture.PullResult`; the project's
         :attr:`motion`, :attr:`residuals` and :attr:`hidden` are updated.
+
+        With ``distinct`` (default: when :meth:`set_distinct_frames` was
+        called) and no ``frames``, only the first frame of each distinct
+        picture is pulled (outward from the anchor frame) and its pose is
+        copied to the picture's repeated frames.
         """
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct and frames is None:
+            if self.distinct is None:
+                self.set_distinct_frames()
+            first = np.asarray(self.distinct.first)
+            af = self.anchor_frames()
+            fa = af[0] if af else 0
+            frames = np.concatenate([first[first > fa], first[first < fa][::-1]])
+            result = self.pull(method=method, frames=frames, settings=settings,
+                               distinct=False)
+            rep = first[np.asarray(self.distinct.group)]
+            m = self.motion
+            self.motion = Motion(m.rotations[rep], m.root_translation[rep], m.fps)
+            if self.residuals is not None and len(self.residuals) == self.n_frames:
+                self.residuals = self.residuals[rep]
+            self._notify("motion")
+            return result
         from .capture import pull as pull_model
 
         names = [n for n in self.tracks if n in self.anchors]
@@ -1054,13 +1081,21 @@ class Project:
         self._notify("motion")
         return result
 
-    def motion_table(self, *, frames=None, **kwargs):
+    def motion_table(self, *, frames=None, distinct: bool | None = None, times: str = "uniform",
+                     **kwargs):
         """The motion as a DataFrame (see :func:`fauna_nb.motion.motion_to_dataframe`).
 
         Parameters
         ----------
         frames : slice, range or sequence of int, optional
             Rows to keep (all frames by default).
+        distinct : bool, optional
+            One row per distinct picture (its first frame), with the picture's
+            true time in the ``time`` column (see
+            :meth:`~fauna_nb.video.distinct.DistinctFrames.times` and ``times``);
+            default: when :meth:`set_distinct_frames` was called.
+        times : {"uniform", "first", "centre"}
+            How a distinct picture's time is taken.
         **kwargs
             Passed to :func:`~fauna_nb.motion.motion_to_dataframe`.
         """
@@ -1077,9 +1112,20 @@ class Project:
         )
         df.attrs.setdefault("provenance", [])
         df.attrs["provenance"] = list(self.provenance) + list(df.attrs["provenance"])
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct:
+            if self.distinct is None:
+                self.set_distinct_frames()
+            first = np.asarray(self.distinct.first)
+            t = self.distinct.times(times)
+            df = df.loc[first].copy()
+            if ("time", "", "") in df.columns:
+                df[("time", "", "")] = t
+            df.attrs["distinct_frames"] = {"threshold": self.distinct.threshold,
+                                           "times": times}
         if frames is not None:
             keep = np.arange(self.n_frames)[frames] if isinstance(frames, slice) else frames
-            df = df.loc[list(keep)]
+            df = df.loc[[f for f in keep if f in df.index]] if use_distinct else df.loc[list(keep)]
         return df
 
     # ------------------------------------------------------------------ files

@@ -257,3 +257,67 @@ def test_fit_keyframe_puts_clicked_joints_on_their_pixels(video_file):
         assert err < 1.0, (n, err)
     df = p.motion_table(frames=range(1, 4))
     assert list(df.index) == [1, 2, 3]
+
+
+# ---------------------------------------------------------------- tracking (key frames, quality)
+def _repeated_square(reps=(2, 3, 2, 2, 3, 2)):
+    """The moving square (4 px per picture) with each picture shown ``reps[k]`` times."""
+    pics = _frames(len(reps) * 2)[::2]
+    return np.stack([p for p, r in zip(pics, reps, strict=True) for _ in range(r)])
+
+
+def test_track_between_keys_keypoints_and_contours_with_attention():
+    from fauna_nb.contours.quality import TrackingQualityWarning
+
+    frames = _frames(9)
+    p = fauna_nb.Project(frames)
+    c = p.new_contour([[30.0, 40.0], [50.0, 40.0], [70.0, 40.0]], name="top", frame=0)
+    c.set_frame(8, np.array(c.points[0]) + [16.0, 0.0])
+    kp = p.new_keypoint((30.0, 40.0), name="corner", frame=0)
+    p.move_keypoint("corner", (46.0, 40.0), frame=8)
+    # a contour drawn where there is no edge at all: every tracked frame needs the user
+    p.new_contour([[100.0, 105.0], [130.0, 105.0], [150.0, 105.0]], name="nothing", frame=0)
+    p.tracks["nothing"].set_frame(8, [[100.0, 105.0], [130.0, 105.0], [150.0, 105.0]])
+    with pytest.warns(TrackingQualityWarning, match="contour 'nothing': frames 1-7") as rec:
+        res = p.track(between_keys=True)
+    assert set(res.table["name"]) == {"top", "corner", "nothing"}
+    assert (c.status[1:8] == FrameStatus.TRACKED).all()
+    np.testing.assert_allclose(kp.points[4], [38.0, 40.0], atol=1.0)  # the corner moved 2 px/frame
+    table = p.needs_attention()
+    assert set(table.columns) >= {"name", "kind", "frame", "reason", "confidence"}
+    assert set(table.loc[table["name"] == "nothing", "frame"]) == set(range(1, 8))
+    assert "top" not in set(table["name"]) and "corner" not in set(table["name"])
+    assert len(rec) == 1
+    assert p.next_attention_frame(0) == 1 and p.next_attention_frame(7) == 1
+    again = p.track(between_keys=True, warn=False)
+    assert again.skipped == 3 and again.table.empty  # nothing changed: nothing re-tracked
+    assert p.undo_keypoint("corner") == "track_between_keys"
+
+
+def test_distinct_frames_track_pull_and_tabulate():
+    frames = _repeated_square()
+    p = fauna_nb.Project(frames, fps=10.0)
+    d = p.set_distinct_frames()
+    assert d.first.tolist() == [0, 2, 5, 7, 9, 12]
+    c = p.new_contour([[30.0, 40.0], [50.0, 40.0], [70.0, 40.0]], name="top", frame=0)
+    p.track(start=0, warn=False, flow={"stride": 1})
+    for g in d.groups():  # repeated frames share their picture's contour
+        for f in g[1:]:
+            np.testing.assert_array_equal(c.points[f], c.points[g[0]])
+    p.anchor("top", frame=0)
+    p.pull(distinct=True)
+    m = p.current_motion()
+    np.testing.assert_array_equal(m.rotations[3], m.rotations[2])
+    df = p.motion_table()
+    assert df.index.tolist() == d.first.tolist()
+    np.testing.assert_allclose(df["time"].to_numpy().ravel(), np.arange(6) * 1.4 / 6)
+    assert p.set_distinct_frames(None) is None and len(p.motion_table()) == len(frames)
+
+
+def test_track_predict_model_needs_anchors():
+    p = fauna_nb.Project(_frames())
+    p.new_contour([[30.0, 40.0], [70.0, 40.0]], name="top", frame=0)
+    with pytest.raises(ValueError, match="anchored"):
+        p.track(start=0, predict="model", warn=False)
+    with pytest.raises(KeyError):
+        p.move_keypoint("nope", (1, 1))

@@ -26,6 +26,10 @@ Methods, in the same run:
 * ``fauna_nb between keys``: :func:`fauna_nb.contours.keyframes.track_between_keys`
   on the distinct pictures (forward from each key, backward from the next,
   drift removed, blended by time);
+* ``fauna_nb + silhouette force``: the same with the Otsu silhouette's
+  boundary as the edge image (:class:`fauna_nb.contours.silhouette.SilhouetteEdges`);
+  note that the truth outline is an Otsu outline too, so this row is
+  favoured by construction;
 * ``linear interpolation``: of the key frames, in distinct-pose index;
 * ``OpenCV LK``: plain ``cv2.calcOpticalFlowPyrLK`` (its defaults: 21 px
   window, 3 levels) forward from each key frame through the distinct pictures.
@@ -56,6 +60,7 @@ from fauna_nb.contours.contour import resample, self_crossings  # noqa: E402
 from fauna_nb.contours.keyframes import track_between_keys  # noqa: E402
 from fauna_nb.contours.keypoints import KeypointTrack  # noqa: E402
 from fauna_nb.contours.quality import TrackingQualityWarning  # noqa: E402
+from fauna_nb.contours.silhouette import SilhouetteEdges  # noqa: E402
 from fauna_nb.io.dlc import read_dlc  # noqa: E402
 from fauna_nb.video.distinct import distinct_frames  # noqa: E402
 
@@ -255,15 +260,19 @@ def main():
                             f"{err[ok & leg].mean():.2f}", f"{err[ok & ~leg].mean():.2f}",
                             f"{secs[label]:.1f}"])
         # ---------------- contours
+        def user_contours(keys=keys):
+            out = []
+            for cname, (a_name, b_name) in CONTOURS.items():
+                ja, jb = names.index(a_name), names.index(b_name)
+                tr = ContourTrack(cname, len(video))
+                for k in keys:
+                    tr.set_frame(int(labels[k]), outline_piece(loops[k], gt.points[k, ja],
+                                                               gt.points[k, jb]))
+                out.append(tr)
+            return out
+
         t0 = time.perf_counter()
-        tracks = []
-        for cname, (a_name, b_name) in CONTOURS.items():
-            ja, jb = names.index(a_name), names.index(b_name)
-            tr = ContourTrack(cname, len(video))
-            for k in keys:
-                tr.set_frame(int(labels[k]), outline_piece(loops[k], gt.points[k, ja],
-                                                           gt.points[k, jb]))
-            tracks.append(tr)
+        tracks = user_contours()
         with warnings.catch_warnings(record=True):
             warnings.simplefilter("always", TrackingQualityWarning)
             track_between_keys(video, tracks, distinct=distinct, frames=range(0, 35))
@@ -271,16 +280,25 @@ def main():
 
             flagged = needs_attention(tracks)
         t_ct = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        sil_tracks = user_contours()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TrackingQualityWarning)
+            track_between_keys(video, sil_tracks, distinct=distinct, frames=range(0, 35),
+                               edges=SilhouetteEdges(video, ignore_below=GROUND_Y))
+        t_sil = time.perf_counter() - t0
         nc = sum(int((t.quality.converged[labels[between]] == 0).sum()) for t in tracks)
         flag_rows.append([f"every {spacing}", len(between) * len(tracks), nc,
                           int(flagged["frame"].isin(labels[between]).sum()),
                           len(between) * len(names),
                           int(flagged_kp["frame"].isin(labels[between]).sum())])
         key_pts = {t.name: np.array([t.points[labels[k]] for k in keys]) for t in tracks}
-        methods = {"fauna_nb between keys": {}, "linear interpolation": {},
-                   "OpenCV LK (forward)": {}}
-        for t in tracks:
+        methods = {"fauna_nb between keys": {}, "fauna_nb + silhouette force": {},
+                   "linear interpolation": {}, "OpenCV LK (forward)": {}}
+        ct_secs = {"fauna_nb between keys": t_ct, "fauna_nb + silhouette force": t_sil}
+        for t, ts in zip(tracks, sil_tracks, strict=True):
             methods["fauna_nb between keys"][t.name] = t.points[labels]
+            methods["fauna_nb + silhouette force"][t.name] = ts.points[labels]
             full = np.full((n_poses, N_CONTOUR_POINTS, 2), np.nan)
             for k in between:
                 full[k] = linear(keys, key_pts[t.name], k)
@@ -300,7 +318,7 @@ def main():
             ct_rows.append([f"every {spacing}", label, f"{np.mean(legs):.2f}",
                             f"{np.median(np.concatenate(legs)):.2f}", f"{np.mean(top):.2f}",
                             f"{crossing}/{n_cf}",
-                            f"{t_ct:.1f}" if label.startswith("fauna") else "-"])
+                            f"{ct_secs[label]:.1f}" if label in ct_secs else "-"])
         del res
     print_table("Keypoints: error on the distinct poses between key frames (px)",
                 ["key frames", "method", "mean", "median", "mean (seen)", "legs", "body",

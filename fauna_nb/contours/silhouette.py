@@ -153,7 +153,8 @@ class SilhouetteEdges:
 
 
 def background_masks(video, frames=None, *, history: int = 200, var_threshold: float = 16.0,
-                     learn_frames: int = 0, min_area: int = 500, keep: int = 1) -> list:
+                     learn_frames: int = 0, learning_rate: float | None = None,
+                     min_area: int = 500, keep: int = 1) -> list:
     """Foreground masks from a background model of a fixed camera (OpenCV MOG2).
 
     Parameters
@@ -165,6 +166,11 @@ def background_masks(video, frames=None, *, history: int = 200, var_threshold: f
         ``cv2.createBackgroundSubtractorMOG2`` settings.
     learn_frames : int
         Frames fed before ``frames`` (from the clip's start) to learn the background.
+    learning_rate : float, optional
+        How fast the model keeps learning on ``frames`` (OpenCV's
+        ``learningRate``; -1 automatic). Default: 0 (frozen) after
+        ``learn_frames`` frames of learning, else automatic. A slow animal is
+        absorbed into an automatically learning background within a few frames.
     min_area, keep
         As in :func:`foreground_mask`.
 
@@ -180,8 +186,10 @@ def background_masks(video, frames=None, *, history: int = 200, var_threshold: f
                                              detectShadows=False)
     for i in range(min(int(learn_frames), len(video))):
         sub.apply(np.ascontiguousarray(video[i]))
+    if learning_rate is None:
+        learning_rate = 0.0 if learn_frames > 0 else -1.0
     out = []
     for i in frames:
-        m = sub.apply(np.ascontiguousarray(video[i])) > 0
+        m = sub.apply(np.ascontiguousarray(video[i]), learningRate=float(learning_rate)) > 0
         out.append(_keep_large(m, int(min_area), int(keep)))
     return out

@@ -48,9 +48,13 @@ def test_tracking_on_silhouette_edges():
 
 def test_background_masks_find_the_mover():
     frames, polys = _scene(6)
-    empty = np.full_like(frames[:1], 200)
-    empty[:, 200:], empty[:, 30:40, 20:300] = 60, 150  # the same background, no animal
-    clip = np.concatenate([np.repeat(empty, 10, axis=0), frames])
+    rng = np.random.default_rng(5)
+    empty = []
+    for _ in range(10):  # the same background, no animal, its own camera noise
+        e = render(polys[0] + 1000, shape=(240, 320), rng=rng).copy()
+        e[200:], e[30:40, 20:300] = 60, 150
+        empty.append(e)
+    clip = np.concatenate([np.stack(empty), frames])
     masks = background_masks(clip, range(10, 16), learn_frames=10, min_area=100)
     assert len(masks) == 6
     assert masks[-1][120, 165] and not masks[-1][10, 10] and not masks[-1][35, 100]

@@ -17,6 +17,8 @@ from .forces import (
     rest_shape,
     sample_hue,
 )
+from .keyframes import BetweenKeysResult, track_between_keys
+from .keypoints import KEYPOINT_FLOW, KeypointResult, KeypointTrack, track_keypoints
 from .propagate import (
     FAST_FLOW,
     TRACKER_FLOW,
@@ -28,12 +30,31 @@ from .propagate import (
     predict_optical_flow_many,
     to_grey_uint8,
 )
+from .quality import (
+    FrameQuality,
+    TrackingQualityWarning,
+    needs_attention,
+    next_attention_frame,
+)
 from .relax import RelaxResult, relax, relax_many
+from .silhouette import SilhouetteEdges, foreground_mask
 from .track import ContourTrack, FrameStatus
 from .tracker import Tracker, TrackResult, track
 
 __all__ = [
+    "BetweenKeysResult",
     "FAST_FLOW",
+    "FrameQuality",
+    "KEYPOINT_FLOW",
+    "KeypointResult",
+    "KeypointTrack",
+    "SilhouetteEdges",
+    "TrackingQualityWarning",
+    "foreground_mask",
+    "needs_attention",
+    "next_attention_frame",
+    "track_between_keys",
+    "track_keypoints",
     "Contour",
     "ContourTrack",
     "ForceField",

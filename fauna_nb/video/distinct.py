@@ -31,7 +31,8 @@ def _small_grey(frame, size: int) -> np.ndarray:
 
     a = np.asarray(frame)
     if a.ndim == 3:
-        a = a.max(axis=2) if a.shape[2] == 3 else a[..., 0]
+        a = np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2]) if a.shape[2] >= 3 \
+            else a[..., 0]
     if a.ndim != 2:
         raise ValueError(f"a frame must be (h, w) or (h, w, 3); got shape {np.shape(frame)}")
     a = np.ascontiguousarray(a, dtype=np.float32)

@@ -659,3 +659,44 @@ def _lk_points(A, B, pts, win, max_iter, eps, min_eig, out, status):
         out[i, 0] = pts[i, 0] + gx
         out[i, 1] = pts[i, 1] + gy
         status[i] = ok
+
+
+@nb.njit(cache=True)
+def _any_self_crossing(p, closed):
+    """True if two non-adjacent edges of the polyline ``p`` (n, 2) properly cross."""
+    n = p.shape[0]
+    m = n if closed else n - 1
+    for i in range(m):
+        ax, ay = p[i, 0], p[i, 1]
+        bx, by = p[(i + 1) % n, 0], p[(i + 1) % n, 1]
+        dx1, dy1 = bx - ax, by - ay
+        for j in range(i + 2, m):
+            if closed and i == 0 and j == m - 1:
+                continue
+            cx, cy = p[j, 0], p[j, 1]
+            ex, ey = p[(j + 1) % n, 0], p[(j + 1) % n, 1]
+            s1 = dx1 * (cy - ay) - dy1 * (cx - ax)
+            s2 = dx1 * (ey - ay) - dy1 * (ex - ax)
+            if s1 * s2 >= 0:
+                continue
+            dx2, dy2 = ex - cx, ey - cy
+            s3 = dx2 * (ay - cy) - dy2 * (ax - cx)
+            s4 = dx2 * (by - cy) - dy2 * (bx - cx)
+            if s3 * s4 < 0:
+                return True
+    return False
+
+
+@nb.njit(cache=True)
+def _bilinear_mean(img, pts):
+    """Mean of ``img`` (h, w) sampled bilinearly at ``pts`` (n, 2), pixel centres at +0.5."""
+    h, w = img.shape
+    total = 0.0
+    for k in range(pts.shape[0]):
+        x = min(max(pts[k, 0] - 0.5, 0.0), w - 1.001)
+        y = min(max(pts[k, 1] - 0.5, 0.0), h - 1.001)
+        x0, y0 = int(x), int(y)
+        fx, fy = x - x0, y - y0
+        total += (img[y0, x0] * (1 - fx) * (1 - fy) + img[y0, x0 + 1] * fx * (1 - fy)
+                  + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
+    return total / max(pts.shape[0], 1)

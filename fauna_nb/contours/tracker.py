@@ -32,7 +32,7 @@ from numbers import Integral
 import numpy as np
 import pandas as pd
 
-from .contour import self_crossings
+from ._kernels import _any_self_crossing, _bilinear_mean
 from .forces import Forces, prepare_field, rest_shape, sample_hue
 from .propagate import (
     TRACKER_FLOW,
@@ -518,7 +518,7 @@ class Tracker:
                     secs = time.perf_counter() - t0
                     for m, j in enumerate(active):
                         p, untangled = res.points[m], False
-                        if self.untangle and self_crossings(p, closed=tracks[j].closed).size:
+                        if self.untangle and _crosses(p, tracks[j].closed):
                             p, untangled = _untangle(p, preds[m], work_pts[j][f - d],
                                                      tracks[j].closed), True
                         work_pts[j][f] = p
@@ -563,19 +563,16 @@ class Tracker:
 def _mean_edge(edge, pts) -> float:
     """Mean of the edge image bilinearly sampled at ``pts`` (pixel centres at +0.5)."""
     e = edge if edge.ndim == 2 else edge[..., 0]
-    h, w = e.shape
-    x = np.clip(pts[:, 0] - 0.5, 0, w - 1.001)
-    y = np.clip(pts[:, 1] - 0.5, 0, h - 1.001)
-    x0, y0 = x.astype(int), y.astype(int)
-    fx, fy = x - x0, y - y0
-    v = (e[y0, x0] * (1 - fx) * (1 - fy) + e[y0, x0 + 1] * fx * (1 - fy)
-         + e[y0 + 1, x0] * (1 - fx) * fy + e[y0 + 1, x0 + 1] * fx * fy)
-    return float(np.mean(v))
+    return float(_bilinear_mean(e, np.ascontiguousarray(pts, dtype=np.float64)))
+
+
+def _crosses(pts, closed) -> bool:
+    return bool(_any_self_crossing(np.ascontiguousarray(pts, dtype=np.float64), bool(closed)))
 
 
 def _untangle(relaxed, predicted, previous, closed) -> np.ndarray:
     """A non-self-crossing replacement for a relaxed contour that crosses itself."""
-    if not self_crossings(predicted, closed=closed).size:
+    if not _crosses(predicted, closed):
         return np.array(predicted, dtype=np.float64)
     shift = np.median(np.asarray(predicted) - previous, axis=0)
     return np.asarray(previous, dtype=np.float64) + shift

@@ -105,3 +105,17 @@ def test_untangle_fallbacks():
                        True)
     np.testing.assert_array_equal(fixed[0], good + 1)  # the forward run (nearer in time)
     np.testing.assert_array_equal(fixed[1], good)
+
+
+def test_compiled_crossing_check_agrees_with_self_crossings():
+    from fauna_nb.contours.tracker import _crosses
+
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(300):
+        q = rng.uniform(0, 10, (int(rng.integers(3, 9)), 2))
+        closed = bool(rng.integers(0, 2))
+        want = bool(self_crossings(q, closed=closed).size)
+        seen.add(want)
+        assert _crosses(q, closed) == want
+    assert seen == {True, False}

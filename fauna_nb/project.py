@@ -640,6 +640,9 @@ class Project:
                     sub.points = t.points[idx].copy()
                     sub.status = t.status[idx].copy()
                     sub.occluded = t.occluded[idx].copy()
+                    for f in t.user_frames():  # a key set on a repeated frame: its picture
+                        sub.points[group[f]] = t.points[f]
+                        sub.status[group[f]] = FrameStatus.USER
                     subs.append(sub)
                 tracker = Tracker(sub_v, edges=sub_e, predict=predict, progress=progress,
                                   **kwargs)

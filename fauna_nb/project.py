@@ -798,6 +798,51 @@ class Project:
         self._notify("keypoints")
         return kp
 
+    def import_keypoints(self, points, names, *, frames=None) -> list:
+        """Key frames of keypoints from labels (e.g. a DeepLabCut file's ``points``).
+
+        Parameters
+        ----------
+        points : array_like, shape (n_frames, n_keypoints, 2)
+            Pixels; NaN where a label is missing.
+        names : sequence of str, length n_keypoints
+            Keypoint names (existing keypoints get the new key frames).
+        frames : iterable of int, optional
+            Only these frames become key frames (e.g. every 20th); default every
+            labelled frame.
+
+        Returns
+        -------
+        list of KeypointTrack
+        """
+        from .contours.keypoints import KeypointTrack
+
+        pts = np.asarray(points, dtype=float)
+        names = list(names)
+        if pts.ndim != 3 or pts.shape[2] != 2 or pts.shape[1] != len(names):
+            raise ValueError(f"points must have shape (n_frames, {len(names)}, 2); "
+                             f"got {pts.shape}")
+        if pts.shape[0] != self.n_frames:
+            raise ValueError(f"points cover {pts.shape[0]} frames; the video has "
+                             f"{self.n_frames}")
+        fr = range(self.n_frames) if frames is None else [self._check_frame(int(f))
+                                                          for f in frames]
+        out = []
+        for j, name in enumerate(names):
+            if name in self.tracks:
+                raise ValueError(f"{name!r} is a contour's name")
+            kp = self.keypoints.get(name)
+            if kp is None:
+                kp = KeypointTrack(name, self.n_frames,
+                                   color=PALETTE[(len(self.keypoints) + 4) % len(PALETTE)])
+                self.keypoints[name] = kp
+            for f in fr:
+                if np.isfinite(pts[f, j]).all():
+                    kp.set_frame(f, pts[f, j])
+            out.append(kp)
+        self._notify("keypoints")
+        return out
+
     def move_keypoint(self, name: str, xy, *, frame: int | None = None) -> None:
         """Set or correct a keypoint in a frame; the frame becomes a key (``USER``) frame."""
         self._keypoint(name).move_point(self._check_frame(frame), xy)

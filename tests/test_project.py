@@ -321,3 +321,18 @@ def test_track_predict_model_needs_anchors():
         p.track(start=0, predict="model", warn=False)
     with pytest.raises(KeyError):
         p.move_keypoint("nope", (1, 1))
+
+
+def test_import_keypoints_as_key_frames():
+    p = fauna_nb.Project(_frames(9))
+    pts = np.full((9, 2, 2), np.nan)
+    pts[:, 0] = [[30.0 + 2 * i, 40.0] for i in range(9)]
+    pts[4, 1] = [50.0, 50.0]
+    kps = p.import_keypoints(pts, ["corner", "other"], frames=[0, 4, 8])
+    assert kps[0].user_frames().tolist() == [0, 4, 8] and kps[1].user_frames().tolist() == [4]
+    p.track(between_keys=True, warn=False)
+    np.testing.assert_allclose(p.keypoints["corner"].points[2], [34.0, 40.0], atol=1.0)
+    with pytest.raises(ValueError, match="shape"):
+        p.import_keypoints(pts[:, :1], ["a", "b"])
+    with pytest.raises(ValueError, match="frames"):
+        p.import_keypoints(pts[:5], ["a", "b"])

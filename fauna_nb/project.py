@@ -128,6 +128,9 @@ class Project:
         self.view = ViewState()
         self._observers: list[Callable[[set[str]], None]] = []
         self._edit_marks: dict[str, int] = {}
+        self.keypoints: dict = {}  # name -> KeypointTrack
+        self.distinct = None  # DistinctFrames or None: work on distinct pictures only
+        self._between_done: dict = {}  # name -> span signatures of the last between-keys run
 
     # ------------------------------------------------------------------ events
     def observe(self, callback: Callable[[set[str]], None]) -> None:
@@ -457,12 +460,16 @@ class Project:
         start: int | None = None,
         stop: int | None = None,
         direction: str = "forward",
-        predict: str = "flow",
+        predict: str | None = None,
         progress: bool = True,
         should_stop: Callable[[], bool] | None = None,
+        between_keys: bool = False,
+        keypoints: Iterable[str] | None = None,
+        distinct: bool | None = None,
+        warn: bool = True,
         **kwargs,
     ):
-        """Track contours through frames (see :func:`fauna_nb.contours.track`).
+        """Track contours (and keypoints) through frames (see :func:`fauna_nb.contours.track`).
 
         Parameters
         ----------
@@ -472,18 +479,73 @@ class Project:
             Frame range; ``start`` defaults to the current frame, ``stop`` to
             the end (forward) or the beginning (backward) of the clip.
         direction : {"forward", "backward"}
-        predict : {"flow", "copy", "extrapolate"}
+        predict : {"flow", "copy", "extrapolate", "dense", "model"}, optional
+            Default ``"flow"``.
+            ``"model"`` places each frame's contours from the pulled model's
+            pose extrapolated in time (see :meth:`predict_from_model`).
+        between_keys : bool
+            Fill every frame between (and beyond) the user's key frames, tracking
+            forward from each key frame and backward from the next and blending
+            the two (see :func:`fauna_nb.contours.keyframes.track_between_keys`).
+            Only spans whose key frames changed since the last such run are
+            tracked again. ``start``/``stop``/``direction`` are then ignored.
+        keypoints : iterable of str, optional
+            Keypoints to track too; default all of :attr:`keypoints` (none when
+            there are none). Pass ``[]`` to track contours only.
+        distinct : bool, optional
+            Step between distinct pictures only (repeated frames get their
+            picture's result); default: when :meth:`set_distinct_frames` was called.
+        warn : bool
+            After tracking, warn (``TrackingQualityWarning``) naming the
+            contour- and keypoint-frames that need the user.
+
+        Returns
+        -------
+        TrackResult or BetweenKeysResult
+            With ``between_keys`` a :class:`~fauna_nb.contours.keyframes.BetweenKeysResult`.
         """
         from .contours import track as track_contours
+        from .contours.quality import warn_attention
 
-        names = list(self.tracks) if names is None else list(names)
+        kp_names = list(self.keypoints) if keypoints is None else list(keypoints)
+        kps = [self._keypoint(n) for n in kp_names]
+        names = (list(self.tracks) if names is None else list(names))
         tracks = [self._track(n) for n in names]
-        if not tracks:
+        if not tracks and not kps:
             raise ValueError("there are no contours to track: draw one first")
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct and self.distinct is None:
+            self.set_distinct_frames()
+        if between_keys:
+            from .contours.keyframes import track_between_keys
+
+            kp_opt = kwargs.pop("keypoint_options", None)
+            if predict == "model":
+                raise ValueError("predict='model' is for forward/backward runs, not "
+                                 "between_keys (the key frames already fix both ends)")
+            opts = dict(kwargs, predict=predict or "flow")
+            done = {n: self._between_done.get(n, set()) for n in names + kp_names}
+            result = track_between_keys(
+                self.video, tracks + kps, distinct=self.distinct if use_distinct else None,
+                edges=self._processed, done=done, contour_options=opts,
+                keypoint_options=kp_opt, progress=progress)
+            self._between_done.update(result.signatures)
+            self.provenance.append({"step": "track_between_keys", "contours": names,
+                                    "keypoints": kp_names, "distinct": use_distinct,
+                                    "skipped_spans": result.skipped})
+            self._notify("contours", "keypoints")
+            if warn:
+                warn_attention(tracks + kps, stacklevel=2)
+            return result
+        predict = predict or "flow"
+        if use_distinct or predict == "model" or not tracks:
+            return self._track_stepwise(tracks, kps, start, stop, direction, predict,
+                                        use_distinct, progress, warn, kwargs)
         start = self.view.frame if start is None else self._check_frame(start)
         if stop is None:
             stop = self.n_frames - 1 if direction == "forward" else 0
         frames = range(start, stop + 1) if direction == "forward" else range(start, stop - 1, -1)
+        kp_opt = kwargs.pop("keypoint_options", None)
         result = track_contours(
             self.video,
             tracks,
@@ -503,8 +565,331 @@ class Project:
                 "predict": predict,
             }
         )
-        self._notify("contours")
+        if kps:
+            self._track_keypoints_range(kps, frames, kp_opt)
+        self._notify("contours", "keypoints")
+        if warn:
+            warn_attention(tracks + kps, stacklevel=2)
         return result
+
+    def _track_keypoints_range(self, kps, frames, options=None) -> None:
+        from .contours.keypoints import track_keypoints
+
+        frames = list(frames)
+        for k in kps:
+            users = k.user_frames()
+            d = 1 if len(frames) < 2 or frames[1] > frames[0] else -1
+            if k.has_frame(frames[0]):
+                track_keypoints(self.video, k, frames, **(options or {}))
+                continue
+            before = users[users < frames[0]] if d == 1 else users[users > frames[0]]
+            if before.size:
+                f0 = int(before[-1] if d == 1 else before[0])
+                track_keypoints(self.video, k, range(f0, frames[-1] + d, d), **(options or {}))
+
+    def _track_stepwise(self, tracks, kps, start, stop, direction, predict, use_distinct,
+                        progress, warn, kwargs):
+        """Forward/backward run over distinct pictures and/or with model prediction."""
+        from .contours import Tracker
+        from .contours.keyframes import FrameSubset
+        from .contours.keypoints import track_keypoints
+        from .contours.quality import warn_attention
+
+        n = self.n_frames
+        start = self.view.frame if start is None else self._check_frame(start)
+        if stop is None:
+            stop = n - 1 if direction == "forward" else 0
+        d = 1 if direction == "forward" else -1
+        if use_distinct:
+            idx, group = self.distinct.first, self.distinct.group
+        else:
+            idx, group = np.arange(n), np.arange(n)
+        g0, g1 = int(group[start]), int(group[stop])
+        kp_opt = kwargs.pop("keypoint_options", None)
+        if predict == "model":
+            self._track_with_model(tracks, range(start, stop + d, d), kwargs, progress)
+            result = None
+        else:
+            sub_v = FrameSubset(self.video, idx)
+            sub_e = FrameSubset(self._processed, idx)
+            result = None
+            if tracks:
+                subs = []
+                for t in tracks:
+                    sub = ContourTrack(t.name, len(idx), closed=t.closed, color=t.color)
+                    sub.points = t.points[idx].copy()
+                    sub.status = t.status[idx].copy()
+                    sub.occluded = t.occluded[idx].copy()
+                    for f in t.user_frames():  # a key set on a repeated frame: its picture
+                        sub.points[group[f]] = t.points[f]
+                        sub.status[group[f]] = FrameStatus.USER
+                    subs.append(sub)
+                tracker = Tracker(sub_v, edges=sub_e, predict=predict, progress=progress,
+                                  **kwargs)
+                result = tracker.track(subs, range(g0, g1 + d, d))
+                for t, sub in zip(tracks, subs, strict=True):
+                    self._write_from_groups(t, sub, group, g0, g1, d)
+        for k in kps:
+            sub = k.__class__(k.name, len(idx), color=k.color)
+            sub.points, sub.status = k.points[idx].copy(), k.status[idx].copy()
+            if sub.has_frame(g0):
+                track_keypoints(FrameSubset(self.video, idx), sub, range(g0, g1 + d, d),
+                                **(kp_opt or {}))
+                fr = [j for j in range(n) if (group[j] - g0) * d > 0 and (g1 - group[j]) * d
+                      >= 0 and k.status[j] != FrameStatus.USER]
+                if fr:
+                    gs = group[fr]
+                    k._write_frames(fr, sub.points[gs], FrameStatus.TRACKED, "track",
+                                    confidence=sub.confidence[gs], fb_error=sub.fb_error[gs],
+                                    ncc=sub.ncc[gs])
+        self.provenance.append({"step": "track", "contours": [t.name for t in tracks],
+                                "keypoints": [k.name for k in kps], "start": int(start),
+                                "stop": int(stop), "predict": predict,
+                                "distinct": bool(use_distinct)})
+        self._notify("contours", "keypoints")
+        if warn:
+            warn_attention(tracks + kps, stacklevel=3)
+        return result
+
+    def _track_with_model(self, tracks, frames, kwargs, progress) -> None:
+        """``predict="model"``: the loop track -> pull -> predict, frame by frame.
+
+        For each frame ``f`` of the walk the model's pose is extrapolated in
+        time from the two previous frames (constant joint-angle and root
+        velocity; the previous pose alone at the start), every anchored vertex
+        is projected in that pose and in the previous frame's pose, and each
+        contour is predicted as its previous points moved by those projected
+        displacements. The contours relax on frame ``f``'s edges, then the
+        model is pulled in frame ``f`` alone, which gives the pose the next
+        prediction extrapolates from. The pulled poses are kept in
+        :attr:`motion`.
+        """
+        from .capture import pull as pull_model
+        from .contours import Tracker
+
+        missing = [t.name for t in tracks if t.name not in self.anchors]
+        if missing:
+            raise ValueError(f"predict='model' needs anchored contours; not anchored: "
+                             f"{missing} (anchor them in a frame first)")
+        frames = list(frames)
+        if len(frames) < 2:
+            return
+        d = 1 if frames[1] > frames[0] else -1
+        motion = self.current_motion()
+        rot = np.array(motion.rotations, dtype=float)
+        root = np.array(motion.root_translation, dtype=float)
+        names = [n for n in self.tracks if n in self.anchors]
+        anchors = self.anchors[names[0]]
+        for n in names[1:]:
+            anchors = anchors.concat(self.anchors[n])
+        sizes = {n: self.tracks[n].n_points for n in names}
+        offsets = dict(zip(names, np.cumsum([0] + [sizes[n] for n in names])[:-1], strict=True))
+
+        def project(r, t):
+            w = forward_kinematics(self.skeleton, Pose(r, t))
+            return self.camera.project(anchors.world_points(w))
+
+        state = {}
+
+        def predictor(f, direction, pred_names, previous):
+            proj_f, proj_p = state["pred"], state["prev"]
+            out = []
+            for name, prev in zip(pred_names, previous, strict=True):
+                k = offsets[name]
+                disp = proj_f[k:k + sizes[name]] - proj_p[k:k + sizes[name]]
+                disp = np.where(np.isfinite(disp), disp, 0.0)
+                out.append(prev + disp)
+            return out
+
+        opts = dict(kwargs)
+        opts.setdefault("progress", False)
+        tracker = Tracker(self.video, edges=self._processed, predict=predictor, **opts)
+        settings = self.pull_settings
+        walked = {frames[0]}
+        marks = [t.undo_depth for t in tracks]
+        for f in frames[1:]:
+            p, p2 = f - d, f - 2 * d
+            if p2 in walked and 0 <= p2 < self.n_frames:
+                r_pred, t_pred = 2 * rot[p] - rot[p2], 2 * root[p] - root[p2]
+            else:
+                r_pred, t_pred = rot[p].copy(), root[p].copy()
+            state["pred"], state["prev"] = project(r_pred, t_pred), project(rot[p], root[p])
+            tracker.track(tracks, [p, f])
+            rot[f], root[f] = r_pred, t_pred
+            pts = np.concatenate([self.tracks[n].points for n in names], axis=1)
+            kw = {"method": "torque", "frames": [f]}
+            if settings is not None:
+                kw["settings"] = settings
+            res = pull_model(self.skeleton, Motion(rot, root, self.video.fps), pts, anchors,
+                             self.camera, **kw)
+            rot[f] = res.motion.rotations[f]
+            root[f] = res.motion.root_translation[f]
+            walked.add(f)
+        for t, m in zip(tracks, marks, strict=True):  # the whole run is one undo step
+            t.squash_undo(m)
+        self.motion = Motion(rot, root, self.video.fps)
+        self._notify("motion")
+
+    @staticmethod
+    def _write_from_groups(t, sub, group, g0, g1, d) -> None:
+        """Copy a distinct-picture sub-track's tracked frames to every video frame."""
+        fr = [j for j in range(len(group)) if (group[j] - g0) * d > 0
+              and (g1 - group[j]) * d >= 0 and t.status[j] != FrameStatus.USER
+              and sub.status[group[j]] == FrameStatus.TRACKED]
+        # repeats of the starting picture get its contour (COPIED)
+        copies = [j for j in np.flatnonzero(group == g0) if t.status[j] == FrameStatus.ABSENT
+                  and sub.status[g0] != FrameStatus.ABSENT]
+        if not fr and not copies:
+            return
+        allf = np.array(fr + copies, dtype=int)
+        gs = group[allf]
+        t._write_frames(allf, sub.points[gs], FrameStatus.TRACKED, sub.occluded[gs], "track")
+        t.status[copies] = FrameStatus.COPIED
+        for name in ("converged", "iterations", "residual", "edge", "fb_error", "confidence"):
+            getattr(t.quality, name)[allf] = getattr(sub.quality, name)[gs]
+
+    # ------------------------------------------------------------------ keypoints
+    def _keypoint(self, name: str):
+        try:
+            return self.keypoints[name]
+        except KeyError:
+            raise KeyError(f"no keypoint named {name!r}; keypoints: {list(self.keypoints)}"
+                           ) from None
+
+    def new_keypoint(self, xy, *, name: str | None = None, frame: int | None = None,
+                     color: str | None = None):
+        """Add a keypoint placed by the user at ``xy`` (pixels) in ``frame`` (a key frame).
+
+        Returns the new :class:`~fauna_nb.contours.keypoints.KeypointTrack`.
+        """
+        from .contours.keypoints import KeypointTrack
+
+        f = self._check_frame(frame)
+        if name is None:
+            k = len(self.keypoints) + 1
+            while f"keypoint{k}" in self.keypoints:
+                k += 1
+            name = f"keypoint{k}"
+        if name in self.keypoints or name in self.tracks:
+            raise ValueError(f"a contour or keypoint named {name!r} exists already")
+        color = color or PALETTE[(len(self.keypoints) + 4) % len(PALETTE)]
+        kp = KeypointTrack.from_points(name, self.n_frames, f, xy, color=color)
+        self.keypoints[name] = kp
+        self._notify("keypoints")
+        return kp
+
+    def import_keypoints(self, points, names, *, frames=None) -> list:
+        """Key frames of keypoints from labels (e.g. a DeepLabCut file's ``points``).
+
+        Parameters
+        ----------
+        points : array_like, shape (n_frames, n_keypoints, 2)
+            Pixels; NaN where a label is missing.
+        names : sequence of str, length n_keypoints
+            Keypoint names (existing keypoints get the new key frames).
+        frames : iterable of int, optional
+            Only these frames become key frames (e.g. every 20th); default every
+            labelled frame.
+
+        Returns
+        -------
+        list of KeypointTrack
+        """
+        from .contours.keypoints import KeypointTrack
+
+        pts = np.asarray(points, dtype=float)
+        names = list(names)
+        if pts.ndim != 3 or pts.shape[2] != 2 or pts.shape[1] != len(names):
+            raise ValueError(f"points must have shape (n_frames, {len(names)}, 2); "
+                             f"got {pts.shape}")
+        if pts.shape[0] != self.n_frames:
+            raise ValueError(f"points cover {pts.shape[0]} frames; the video has "
+                             f"{self.n_frames}")
+        fr = range(self.n_frames) if frames is None else [self._check_frame(int(f))
+                                                          for f in frames]
+        out = []
+        for j, name in enumerate(names):
+            if name in self.tracks:
+                raise ValueError(f"{name!r} is a contour's name")
+            kp = self.keypoints.get(name)
+            if kp is None:
+                kp = KeypointTrack(name, self.n_frames,
+                                   color=PALETTE[(len(self.keypoints) + 4) % len(PALETTE)])
+                self.keypoints[name] = kp
+            for f in fr:
+                if np.isfinite(pts[f, j]).all():
+                    kp.set_frame(f, pts[f, j])
+            out.append(kp)
+        self._notify("keypoints")
+        return out
+
+    def move_keypoint(self, name: str, xy, *, frame: int | None = None) -> None:
+        """Set or correct a keypoint in a frame; the frame becomes a key (``USER``) frame."""
+        self._keypoint(name).move_point(self._check_frame(frame), xy)
+        self._notify("keypoints")
+
+    def remove_keypoint(self, name: str):
+        """Remove a keypoint (returned, so it can be put back)."""
+        kp = self.keypoints.pop(self._keypoint(name).name)
+        self._between_done.pop(name, None)
+        self._notify("keypoints")
+        return kp
+
+    def undo_keypoint(self, name: str) -> str | None:
+        """Undo the last edit or tracking run of a keypoint."""
+        label = self._keypoint(name).undo()
+        self._notify("keypoints")
+        return label
+
+    def key_frames(self, name: str) -> np.ndarray:
+        """The frames where the user set or corrected a contour or keypoint (its key frames)."""
+        t = self.keypoints[name] if name in self.keypoints else self._track(name)
+        return t.user_frames()
+
+    # ------------------------------------------------------------------ attention
+    def needs_attention(self, names: Iterable[str] | None = None, *,
+                        min_confidence: float = 0.5):
+        """Tracked contour- and keypoint-frames that need the user (a DataFrame).
+
+        See :func:`fauna_nb.contours.quality.needs_attention`: one row per
+        (name, frame) with ``kind``, ``reason`` and ``confidence``.
+        """
+        from .contours.quality import needs_attention
+
+        return needs_attention(self._attention_tracks(names), min_confidence=min_confidence)
+
+    def next_attention_frame(self, frame: int | None = None, *,
+                             names: Iterable[str] | None = None,
+                             min_confidence: float = 0.5) -> int | None:
+        """The next frame after ``frame`` (default: the current one) that needs the user.
+
+        Wraps around to the start; None when no frame needs attention.
+        """
+        from .contours.quality import next_attention_frame
+
+        f = self.view.frame if frame is None else self._check_frame(frame)
+        return next_attention_frame(self._attention_tracks(names), f,
+                                    min_confidence=min_confidence)
+
+    def _attention_tracks(self, names):
+        if names is None:
+            return list(self.tracks.values()) + list(self.keypoints.values())
+        return [self.keypoints[n] if n in self.keypoints else self._track(n) for n in names]
+
+    # ------------------------------------------------------------------ repeated frames
+    def set_distinct_frames(self, threshold: float | None = 10.0):
+        """Work on distinct pictures only (track, pull, tabulate); None switches it off.
+
+        Returns the :class:`~fauna_nb.video.distinct.DistinctFrames` (or None).
+        """
+        if threshold is None:
+            self.distinct = None
+        else:
+            from .video.distinct import distinct_frames
+
+            self.distinct = distinct_frames(self.video, threshold)
+        self._notify("frames")
+        return self.distinct
 
     # ------------------------------------------------------------------ model
     def set_skeleton(self, skeleton: Skeleton) -> None:
@@ -666,12 +1051,35 @@ class Project:
 
         return {s.name: s.segments for s in auto_supersegments(self.skeleton)}
 
-    def pull(self, *, method: str = "torque", frames=None, settings=None):
+    def pull(self, *, method: str = "torque", frames=None, settings=None,
+             distinct: bool | None = None):
         """Pull the model to the anchored contours in every frame.
 
         Returns the :class:`fauna_nb.capture.PullResult`; the project's
         :attr:`motion`, :attr:`residuals` and :attr:`hidden` are updated.
+
+        With ``distinct`` (default: when :meth:`set_distinct_frames` was
+        called) and no ``frames``, only the first frame of each distinct
+        picture is pulled (outward from the anchor frame) and its pose is
+        copied to the picture's repeated frames.
         """
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct and frames is None:
+            if self.distinct is None:
+                self.set_distinct_frames()
+            first = np.asarray(self.distinct.first)
+            af = self.anchor_frames()
+            fa = af[0] if af else 0
+            frames = np.concatenate([first[first > fa], first[first < fa][::-1]])
+            result = self.pull(method=method, frames=frames, settings=settings,
+                               distinct=False)
+            rep = first[np.asarray(self.distinct.group)]
+            m = self.motion
+            self.motion = Motion(m.rotations[rep], m.root_translation[rep], m.fps)
+            if self.residuals is not None and len(self.residuals) == self.n_frames:
+                self.residuals = self.residuals[rep]
+            self._notify("motion")
+            return result
         from .capture import pull as pull_model
 
         names = [n for n in self.tracks if n in self.anchors]
@@ -701,13 +1109,21 @@ class Project:
         self._notify("motion")
         return result
 
-    def motion_table(self, *, frames=None, **kwargs):
+    def motion_table(self, *, frames=None, distinct: bool | None = None, times: str = "uniform",
+                     **kwargs):
         """The motion as a DataFrame (see :func:`fauna_nb.motion.motion_to_dataframe`).
 
         Parameters
         ----------
         frames : slice, range or sequence of int, optional
             Rows to keep (all frames by default).
+        distinct : bool, optional
+            One row per distinct picture (its first frame), with the picture's
+            true time in the ``time`` column (see
+            :meth:`~fauna_nb.video.distinct.DistinctFrames.times` and ``times``);
+            default: when :meth:`set_distinct_frames` was called.
+        times : {"uniform", "first", "centre"}
+            How a distinct picture's time is taken.
         **kwargs
             Passed to :func:`~fauna_nb.motion.motion_to_dataframe`.
         """
@@ -724,9 +1140,20 @@ class Project:
         )
         df.attrs.setdefault("provenance", [])
         df.attrs["provenance"] = list(self.provenance) + list(df.attrs["provenance"])
+        use_distinct = (self.distinct is not None) if distinct is None else bool(distinct)
+        if use_distinct:
+            if self.distinct is None:
+                self.set_distinct_frames()
+            first = np.asarray(self.distinct.first)
+            t = self.distinct.times(times)
+            df = df.loc[first].copy()
+            if ("time", "", "") in df.columns:
+                df[("time", "", "")] = t
+            df.attrs["distinct_frames"] = {"threshold": self.distinct.threshold,
+                                           "times": times}
         if frames is not None:
             keep = np.arange(self.n_frames)[frames] if isinstance(frames, slice) else frames
-            df = df.loc[list(keep)]
+            df = df.loc[[f for f in keep if f in df.index]] if use_distinct else df.loc[list(keep)]
         return df
 
     # ------------------------------------------------------------------ files

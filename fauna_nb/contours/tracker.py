@@ -32,6 +32,7 @@ from numbers import Integral
 import numpy as np
 import pandas as pd
 
+from ._kernels import _any_self_crossing, _bilinear_mean
 from .forces import Forces, prepare_field, rest_shape, sample_hue
 from .propagate import (
     TRACKER_FLOW,
@@ -41,12 +42,13 @@ from .propagate import (
     _pyramid,
     to_grey_uint8,
 )
+from .quality import contour_confidence
 from .relax import _check_pos, relax_many
 from .track import ContourTrack, FrameStatus
 
 __all__ = ["TrackResult", "Tracker", "track"]
 
-_PREDICT = ("flow", "copy", "extrapolate")
+_PREDICT = ("flow", "copy", "extrapolate", "dense")
 
 
 @dataclass(eq=False)
@@ -135,8 +137,17 @@ class Tracker:
         when ``forces.hue != 0``.
     forces : Forces, optional
         Force weights and modes; default ``Forces()``.
-    predict : {"flow", "copy", "extrapolate"}
+    predict : {"flow", "copy", "extrapolate", "dense"} or callable
         How each frame is predicted from the previous one (see module notes).
+        ``"dense"``: OpenCV's dense DIS optical flow (medium preset) on the
+        region around the contours, which follows large motions (a galloping
+        leg moves tens of pixels between pictures) that the sparse pyramid
+        loses; slower (about 0.1-0.3 s per frame).
+        A callable ``predict(frame, direction, names, previous)`` gets the
+        frame to predict, +1/-1, the contours' names and their ``(n_i, 2)``
+        points in the previous frame of the walk, and returns the predictions
+        (a list of ``(n_i, 2)`` arrays): e.g. the pulled model's pose
+        extrapolated in time (``Project.track(predict="model")``).
     sigma : float
         Smoothing of the edge image before its gradient, pixels.
     max_iter, tol, step, max_step
@@ -162,6 +173,11 @@ class Tracker:
         Show a ``tqdm.auto`` progress bar.
     should_stop : callable, optional
         Called before each frame; returning True ends the run (work so far is kept).
+    untangle : bool
+        Never write a self-crossing contour: a relaxed contour that crosses
+        itself is replaced by its prediction, or when that crosses too, by the
+        previous frame's contour moved by the prediction's median displacement
+        (the row's ``untangled`` column says so).
     """
 
     def __init__(self, video, *, pipeline=None, edges=None, hue=None,
@@ -169,12 +185,12 @@ class Tracker:
                  max_iter: int = 200, tol: float = 0.05, step: float = 1.0,
                  max_step: float = 1.0, roi_margin: int = 32, flow: dict | None = None,
                  threads: int | None = 1, progress: bool = True,
-                 should_stop: Callable[[], bool] | None = None):
+                 should_stop: Callable[[], bool] | None = None, untangle: bool = True):
         self.forces = Forces() if forces is None else forces
         if not isinstance(self.forces, Forces):
             raise TypeError(f"forces must be a Forces; got {type(self.forces).__name__}")
-        if predict not in _PREDICT:
-            raise ValueError(f"predict must be one of {_PREDICT}; got {predict!r}")
+        if not callable(predict) and predict not in _PREDICT:
+            raise ValueError(f"predict must be one of {_PREDICT} or a callable; got {predict!r}")
         self.predict = predict
         if video is None and edges is None:
             raise ValueError("give a video, or precomputed edges")
@@ -219,6 +235,7 @@ class Tracker:
         _check_flow_options(**self.flow)
         self.threads = None if threads is None else _check_int("threads", threads, lo=1)
         self.progress = bool(progress)
+        self.untangle = bool(untangle)
         if should_stop is not None and not callable(should_stop):
             raise TypeError("should_stop must be callable (returning bool) or None")
         self.should_stop = should_stop
@@ -412,6 +429,7 @@ class Tracker:
         work_pts = [t.points.copy() for t in tracks]
         work_occ = [t.occluded.copy() for t in tracks]
         written = [[] for _ in tracks]
+        qual = [[] for _ in tracks]
         rests, refs = [None] * k, [None] * k
         for j, t in enumerate(tracks):
             rf = self._rest_frame(t, seeds[j], d)
@@ -443,7 +461,7 @@ class Tracker:
                             and np.isfinite(work_pts[j][f2]).all():
                         prev2 = work_pts[j][f2]
                     active.append(j)
-                    if self.predict == "copy":
+                    if self.predict in ("copy", "dense") or callable(self.predict):
                         preds.append(prev.copy())
                     elif self.predict == "extrapolate":
                         preds.append(prev.copy() if prev2 is None else 2 * prev - prev2)
@@ -451,6 +469,16 @@ class Tracker:
                         preds.append(prev)
                         prev2s.append(prev2)
                     lost.append(0)
+                if active and self.predict == "dense":
+                    from .keypoints import _dis_prior
+
+                    allp = _dis_prior(to_grey_uint8(self._frame(f - d)),
+                                      to_grey_uint8(self._frame(f)), np.concatenate(preds))
+                    cuts = np.cumsum([len(p) for p in preds])[:-1]
+                    preds = [np.ascontiguousarray(p) for p in np.split(allp, cuts)]
+                if active and callable(self.predict):
+                    preds = [np.asarray(p, dtype=np.float64) for p in self.predict(
+                        f, d, [tracks[j].name for j in active], preds)]
                 if active and self.predict == "flow":
                     image = self._frame(f)
                     new_box = self._flow_box(preds, image.shape[:2], box)
@@ -486,14 +514,22 @@ class Tracker:
                         ref_hues=None if self.hue is None else [refs[j] for j in active],
                         max_iter=self.max_iter, tol=self.tol, step=self.step,
                         max_step=self.max_step)
+                    edge_img = np.asarray(self.edges[f])
                     secs = time.perf_counter() - t0
                     for m, j in enumerate(active):
-                        work_pts[j][f] = res.points[m]
+                        p, untangled = res.points[m], False
+                        if self.untangle and _crosses(p, tracks[j].closed):
+                            p, untangled = _untangle(p, preds[m], work_pts[j][f - d],
+                                                     tracks[j].closed), True
+                        work_pts[j][f] = p
                         work_occ[j][f] = work_occ[j][f - d]
                         written[j].append(f)
+                        edge = _mean_edge(edge_img, p)
+                        qual[j].append((bool(res.converged[m]), int(res.iterations[m]),
+                                        float(res.residual[m]), edge))
                         rows.append((f, tracks[j].name, int(res.iterations[m]),
                                      float(res.residual[m]), bool(res.converged[m]),
-                                     lost[m], secs))
+                                     lost[m], secs, edge, untangled))
                 done.append(f)
         finally:
             limits.__exit__(None, None, None)
@@ -503,8 +539,14 @@ class Tracker:
                     fr = np.array(written[j])
                     t._write_frames(fr, work_pts[j][fr], FrameStatus.TRACKED, work_occ[j][fr],
                                     "track")
+                    conv, its, resid, edge = (np.array(v, dtype=float)
+                                              for v in zip(*qual[j], strict=True))
+                    t.quality.set(fr, converged=conv, iterations=its, residual=resid,
+                                  edge=edge, fb_error=np.nan,
+                                  confidence=contour_confidence(conv, edge, np.nan))
         table = pd.DataFrame(rows, columns=["frame", "contour", "iterations", "residual",
-                                            "converged", "lost_points", "seconds"])
+                                            "converged", "lost_points", "seconds", "edge",
+                                            "untangled"])
         return TrackResult(table, stopped, done)
 
     def _rest_and_hue(self, t: ContourTrack, f: int):
@@ -516,6 +558,24 @@ class Tracker:
             ref = sample_hue(fld, pts)
             ref = np.where(np.isfinite(ref), ref, 0.0)
         return rest, ref
+
+
+def _mean_edge(edge, pts) -> float:
+    """Mean of the edge image bilinearly sampled at ``pts`` (pixel centres at +0.5)."""
+    e = edge if edge.ndim == 2 else edge[..., 0]
+    return float(_bilinear_mean(e, np.ascontiguousarray(pts, dtype=np.float64)))
+
+
+def _crosses(pts, closed) -> bool:
+    return bool(_any_self_crossing(np.ascontiguousarray(pts, dtype=np.float64), bool(closed)))
+
+
+def _untangle(relaxed, predicted, previous, closed) -> np.ndarray:
+    """A non-self-crossing replacement for a relaxed contour that crosses itself."""
+    if not _crosses(predicted, closed):
+        return np.array(predicted, dtype=np.float64)
+    shift = np.median(np.asarray(predicted) - previous, axis=0)
+    return np.asarray(previous, dtype=np.float64) + shift
 
 
 def track(video, contours, frames=None, *, pipeline=None, edges=None, hue=None,

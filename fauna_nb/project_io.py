@@ -46,6 +46,7 @@ _SCHEMA: dict[str, tuple] = {
     "skeleton": (dict,),
     "camera": (dict,),
     "tracks": (list,),
+    "keypoints": (list,),
     "anchors": (list,),
     "keyframes": (dict, _OPT),
     "motion": (dict, _OPT),
@@ -54,7 +55,7 @@ _SCHEMA: dict[str, tuple] = {
     "provenance": (list,),
     "view": (dict,),
 }
-_OPTIONAL = {"name", "pull_settings", "hidden", "provenance", "view"}
+_OPTIONAL = {"name", "keypoints", "pull_settings", "hidden", "provenance", "view"}
 _VIDEO = {"n_frames": (int,), "fps": (*_NUMBER, _OPT), "path": (str, _OPT),
           "checksum": (str, _OPT)}
 _TRACK = {"name": (str,), "closed": (bool,), "n_frames": (int,), "n_points": (int,)}
@@ -115,6 +116,9 @@ def _check_manifest(manifest: dict, arrays: dict, name: str) -> None:
         if not isinstance(t, dict):
             raise ProjectFileError(f"{name}: manifest ['tracks'][{i}] must be an object")
         _check_fields(t, _TRACK, f"['tracks'][{i}]", name, optional={"closed"})
+    for i, k in enumerate(manifest.get("keypoints", [])):
+        if not isinstance(k, dict):
+            raise ProjectFileError(f"{name}: manifest ['keypoints'][{i}] must be an object")
     for i, a in enumerate(manifest["anchors"]):
         if not isinstance(a, dict):
             raise ProjectFileError(f"{name}: manifest ['anchors'][{i}] must be an object")
@@ -172,6 +176,11 @@ def project_to_state(project) -> tuple[dict, dict]:
         meta, arr = track.to_state()
         tracks_meta.append(meta)
         arrays.update(_prefixed(f"tracks/{i}", arr))
+    keypoints_meta = []
+    for i, kp in enumerate(getattr(project, "keypoints", {}).values()):
+        meta, arr = kp.to_state()
+        keypoints_meta.append(meta)
+        arrays.update(_prefixed(f"keypoints/{i}", arr))
     anchors_meta = []
     for i, (name, anchors) in enumerate(project.anchors.items()):
         meta, arr = anchors.to_state()
@@ -204,6 +213,7 @@ def project_to_state(project) -> tuple[dict, dict]:
         "skeleton": skeleton_to_dict(project.skeleton),
         "camera": project.camera.to_dict(),
         "tracks": tracks_meta,
+        "keypoints": keypoints_meta,
         "anchors": anchors_meta,
         "keyframes": keyframes_meta,
         "motion": motion_meta,
@@ -340,6 +350,13 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
         with _part(name, f"contour track {i}"):
             track = ContourTrack.from_state(meta, _unprefixed(f"tracks/{i}", arrays))
         project.tracks[track.name] = track
+    if manifest.get("keypoints"):
+        from .contours.keypoints import KeypointTrack
+
+        for i, meta in enumerate(manifest["keypoints"]):
+            with _part(name, f"keypoint track {i}"):
+                kp = KeypointTrack.from_state(meta, _unprefixed(f"keypoints/{i}", arrays))
+            project.keypoints[kp.name] = kp
     for i, entry in enumerate(manifest["anchors"]):
         with _part(name, f"anchors {i} ({entry['contour']!r})"):
             project.anchors[entry["contour"]] = Anchors.from_state(

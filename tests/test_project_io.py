@@ -167,3 +167,29 @@ def test_deep_manifest_is_refused(state, tmp_path):
     with pytest.raises(ValueError, match="nested deeper than 95"):
         save_project_file(tmp_path / "never.fauna", too_deep, arrays)
     assert not (tmp_path / "never.fauna").exists()
+
+
+def test_keypoints_survive_save_and_load(tmp_path):
+    """Keypoints the user placed (and their tracked frames and quality) are saved too."""
+    p = small_project()
+    kp = p.new_keypoint([20.0, 30.0], name="hoof", frame=0)
+    kp2 = p.new_keypoint([40.0, 25.0], frame=3)
+    p.track(keypoints=["hoof"], start=0, stop=N - 1, warn=False)
+    path = p.save(tmp_path / "k.fauna")
+    q = fauna_nb.Project.load(path, video=p.video)
+    assert list(q.keypoints) == ["hoof", kp2.name]
+    for name in q.keypoints:
+        a, b = p.keypoints[name], q.keypoints[name]
+        np.testing.assert_array_equal(a.to_state()[1]["points"], b.to_state()[1]["points"])
+        assert a.to_state()[0] == b.to_state()[0]
+    assert np.isfinite(q.keypoints["hoof"].to_state()[1]["points"]).all()
+    # a file from before keypoints were saved still loads (no "keypoints" key)
+    manifest, arrays = project_to_state(p)
+    del manifest["keypoints"]
+    old = _load(manifest, {k: v for k, v in arrays.items() if not k.startswith("keypoints/")}, p)
+    assert old.keypoints == {}
+    # a malformed keypoint entry is named
+    manifest, arrays = project_to_state(p)
+    manifest["keypoints"][0] = 7
+    with pytest.raises(ProjectFileError, match="keypoints"):
+        _load(manifest, arrays, p)

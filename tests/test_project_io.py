@@ -172,7 +172,7 @@ def test_deep_manifest_is_refused(state, tmp_path):
 def test_keypoints_survive_save_and_load(tmp_path):
     """Keypoints the user placed (and their tracked frames and quality) are saved too."""
     p = small_project()
-    kp = p.new_keypoint([20.0, 30.0], name="hoof", frame=0)
+    p.new_keypoint([20.0, 30.0], name="hoof", frame=0)
     kp2 = p.new_keypoint([40.0, 25.0], frame=3)
     p.track(keypoints=["hoof"], start=0, stop=N - 1, warn=False)
     path = p.save(tmp_path / "k.fauna")

@@ -6,8 +6,15 @@ An ipycanvas ``MultiCanvas`` with three layers:
 1. contours, anchors and the projected skeleton, redrawn when they change;
 2. the selection and the point under the mouse, redrawn on every interaction.
 
-The canvas holds no state of its own: it draws ``project`` and forwards mouse
-actions to the project's methods (``add_point``, ``move_point``, ...). Drawing is
+The canvas draws ``project`` and forwards mouse actions to the project's
+methods (``add_point``, ``move_point``, ...) through a
+:class:`~fauna_nb.widgets.session.StudioSession`, which holds the drag in
+progress and whether the canvas is active (it takes the wheel only then).
+
+The canvas keeps its resolution (``max_width`` pixels wide) but is shown at
+the width of the output area (CSS ``width: 100%`` up to that width, aspect
+kept); ipycanvas maps pointer positions back to canvas pixels, so clicks land
+exactly where they are drawn at any displayed size. Drawing is
 batched in ``hold_canvas`` with ndarray point batches, and everything is
 redrawn when a page connects (``on_client_ready``), so Voila and page reloads
 show a complete canvas.
@@ -16,16 +23,21 @@ show a complete canvas.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from ipycanvas import MultiCanvas, hold_canvas
 
+from .session import StudioSession
 from .viewport import Viewport
 
 __all__ = ["FrameCanvas", "STATUS_DASH"]
 
 HANDLE_RADIUS = 4.0
-PICK_RADIUS = 8.0  # canvas pixels within which a click picks a point
+PICK_RADIUS = 10.0  # canvas pixels within which a press grabs a point
+WHEEL_STEP = 1.25  # zoom factor per wheel notch
+#: ipycanvas batches drawing through one module-level manager: one lock for all canvases
+_DRAW_LOCK = threading.RLock()
 #: line dash per frame status name of a contour (user frames solid)
 STATUS_DASH = {
     "USER": [],
@@ -43,7 +55,10 @@ class FrameCanvas:
     ----------
     project : fauna_nb.Project
     max_width : int
-        Canvas width in pixels; the frame is scaled to fit (never enlarged).
+        Canvas resolution (width in pixels); the frame is scaled to fit (never
+        enlarged). The canvas is displayed at the output area's width up to this.
+    session : StudioSession, optional
+        The studio's session (a new one by default).
 
     Attributes
     ----------
@@ -51,30 +66,38 @@ class FrameCanvas:
         The widget to display.
     """
 
-    def __init__(self, project, *, max_width: int = 960):
+    def __init__(self, project, *, max_width: int = 960, session: StudioSession | None = None):
         self.project = project
+        self.session = session if session is not None else StudioSession(project)
         w, h = project.video.width, project.video.height
         self._viewport = Viewport.fit((w, h), max_width)
         cw, ch = self._viewport.canvas_size
         self.widget = MultiCanvas(3, width=cw, height=ch)
         self.widget.add_class("fauna-frame-canvas")
-        self.widget.layout.width = f"{cw}px"
-        self.widget.layout.height = f"{ch}px"
+        # shown at the output's width (never wider than its resolution), aspect kept
+        self.widget.layout.width = "100%"
+        self.widget.layout.max_width = f"{cw}px"
+        self.widget.layout.height = "auto"
         self._frame_buffer = np.empty((ch, cw, 3), np.uint8)
-        self._drag: dict | None = None
         self.redraw_count = 0
+        self.wheel_events = 0
         self.widget.on_mouse_down(self.on_mouse_down)
         self.widget.on_mouse_move(self.on_mouse_move)
         self.widget.on_mouse_up(self.on_mouse_up)
+        self.widget.on_mouse_out(self.on_mouse_out)
         self.widget.on_mouse_wheel(self.on_mouse_wheel)
         self.widget.on_client_ready(self.redraw)
         project.observe(self._on_project_change)
         self.redraw()
 
+    @property
+    def _drag(self):  # kept for code that looked at the drag in progress
+        return self.session.drag
+
     # ------------------------------------------------------------------ geometry
     @property
     def viewport(self) -> Viewport:
-        """Current zoom and pan (part of the project's view state when it has one)."""
+        """Current zoom and pan."""
         return self._viewport
 
     def zoom(self, factor: float, at_canvas=None) -> None:
@@ -96,13 +119,14 @@ class FrameCanvas:
     def _on_project_change(self, what: set[str]) -> None:
         if what & {"frame", "layer", "pipeline"}:
             self.redraw()
-        elif what & {"contours", "selection", "anchors", "motion", "skeleton", "camera"}:
-            self.draw_overlay()
-            self.draw_interaction()
+        elif what & {"contours", "selection", "anchors", "motion", "skeleton", "camera", "draft"}:
+            with _DRAW_LOCK, hold_canvas():
+                self.draw_overlay()
+                self.draw_interaction()
 
     def redraw(self, *_args) -> None:
         """Redraw every layer (also called when a page connects)."""
-        with hold_canvas():
+        with _DRAW_LOCK, hold_canvas():
             self.draw_frame()
             self.draw_overlay()
             self.draw_interaction()
@@ -163,7 +187,7 @@ class FrameCanvas:
                 layer.fill_rects(a[:, 0] - 2, a[:, 1] - 2, 4, 4)
 
     def draw_interaction(self) -> None:
-        """Draw the draft contour and the selection highlight on layer 2."""
+        """Draw the draft contour and the grabbed point on layer 2."""
         layer = self.widget[2]
         layer.clear()
         draft = self.project.view.draft
@@ -171,19 +195,25 @@ class FrameCanvas:
             c = self._viewport.to_canvas(np.asarray(draft, float))
             layer.fill_style = "#ff3030"
             layer.fill_circles(c[:, 0], c[:, 1], HANDLE_RADIUS)
-        if self._drag and self._drag.get("kind") == "point":
-            x, y = self._drag["last"]
+        drag = self.session.drag
+        if drag and drag.get("kind") == "point" and "last" in drag:
+            x, y = drag["last"]
             layer.stroke_style = "#ffffff"
             layer.line_width = 2
             layer.stroke_circle(x, y, HANDLE_RADIUS + 3)
 
     # ------------------------------------------------------------------ picking
     def pick_point(self, x: float, y: float):
-        """Nearest control point to a canvas position, as ``(name, index)`` or None."""
+        """Nearest control point to a canvas position, as ``(name, index)`` or None.
+
+        The selected contour wins a tie, so its points can be grabbed where
+        contours cross.
+        """
         frame = self.project.view.frame
         best, best_d = None, PICK_RADIUS
-        for name, track in self.project.tracks.items():
-            pts = track.points[frame]
+        names = sorted(self.project.tracks, key=lambda n: n != self.project.view.selected)
+        for name in names:
+            pts = self.project.tracks[name].points[frame]
             ok = np.isfinite(pts).all(axis=1)
             if not ok.any():
                 continue
@@ -191,7 +221,7 @@ class FrameCanvas:
             d = np.hypot(c[:, 0] - x, c[:, 1] - y)
             d[~ok] = np.inf
             i = int(np.argmin(d))
-            if d[i] <= best_d:
+            if d[i] < best_d or (best is None and d[i] <= best_d):
                 best, best_d = (name, i), float(d[i])
         return best
 
@@ -219,56 +249,36 @@ class FrameCanvas:
 
     # ------------------------------------------------------------------ mouse
     def on_mouse_down(self, x: float, y: float) -> None:
-        """Mouse press: depends on ``project.view.mode``.
+        """Mouse press (canvas pixels); what it does depends on ``project.view.mode``.
 
-        ``"add"``: add a point to the selected contour (or start a new one);
-        ``"edit"``: drag the point under the mouse, or the whole contour when
-        the press is on its line; ``"rotate"``: rotate the contour under the
-        mouse about its centroid; ``"delete"``: delete the point under the
-        mouse; ``"pan"``: drag the view.
+        In every mode but delete, a press near an existing point grabs it and
+        a drag moves it. Otherwise ``"add"`` adds a point to the selected
+        contour (or starts a new one); ``"edit"`` drags the contour whose line
+        is under the pointer; ``"rotate"`` rotates it about its centroid;
+        ``"delete"`` deletes the point under the pointer; ``"pan"`` drags the
+        view. The press also makes the canvas active (it takes the wheel).
         """
-        project = self.project
-        mode = project.view.mode
+        session = self.session
         xy = self._viewport.to_image([x, y])
-        with project.reporting_errors():
-            if mode == "add":
-                project.add_point(xy)
-            elif mode == "delete":
-                hit = self.pick_point(x, y)
-                if hit:
-                    project.select(hit[0])
-                    project.delete_point(hit[0], hit[1])
-            elif mode in ("edit", "rotate"):
-                hit = self.pick_point(x, y) if mode == "edit" else None
-                if hit:
-                    project.select(hit[0])
-                    point = project.tracks[hit[0]].points[project.view.frame, hit[1]]
-                    self._drag = {
-                        "kind": "point",
-                        "name": hit[0],
-                        "index": hit[1],
-                        "last": (x, y),
-                        "offset": point - xy,
-                    }
-                else:
-                    name = self.pick_contour(x, y)
-                    if name:
-                        project.select(name)
-                        pts = project.tracks[name].points[project.view.frame]
-                        centre = self._viewport.to_canvas(np.nanmean(pts, axis=0))
-                        self._drag = {
-                            "kind": "contour" if mode == "edit" else "rotate",
-                            "name": name,
-                            "last": (x, y),
-                            "centre": centre,
-                        }
-            elif mode == "pan":
-                self._drag = {"kind": "pan", "last": (x, y)}
-        self.draw_interaction()
+        hit = self.pick_point(x, y)
+        contour = None
+        if hit is None and session.mode in ("edit", "rotate"):
+            contour = self.pick_contour(x, y)
+        session.pointer = (x, y)
+        with self.project.reporting_errors():
+            drag = session.press(xy, hit, contour)
+            if drag is not None:
+                drag["last"] = (x, y)
+                if "centre" in drag:
+                    drag["centre"] = self._viewport.to_canvas(drag["centre"])
+        with _DRAW_LOCK, hold_canvas():
+            self.draw_interaction()
 
     def on_mouse_move(self, x: float, y: float) -> None:
-        """Mouse move: continue a drag started by :meth:`on_mouse_down`."""
-        drag = self._drag
+        """Mouse move: remember the pointer (the wheel zooms about it), continue a drag."""
+        session = self.session
+        session.pointer = (x, y)
+        drag = session.drag
         if not drag:
             return
         project = self.project
@@ -298,12 +308,26 @@ class FrameCanvas:
 
     def on_mouse_up(self, x: float, y: float) -> None:
         """Mouse release: finish a drag (one undo step for the whole drag)."""
-        drag, self._drag = self._drag, None
-        if drag and drag.get("moved") and drag["kind"] in ("point", "contour", "rotate"):
-            with self.project.reporting_errors():
-                self.project.commit_edit(drag["name"])
-        self.draw_interaction()
+        with self.project.reporting_errors():
+            self.session.release()
+        with _DRAW_LOCK, hold_canvas():
+            self.draw_interaction()
 
-    def on_mouse_wheel(self, x: float, y: float, delta: float) -> None:
-        """Wheel: zoom in (delta < 0) or out about the mouse position."""
-        self.zoom(1.25 if delta < 0 else 0.8, (x, y))
+    def on_mouse_out(self, x: float, y: float) -> None:
+        """The pointer left the canvas: it no longer takes the wheel; a drag ends."""
+        self.session.leave()
+        if self.session.drag is not None:
+            self.on_mouse_up(x, y)
+
+    def on_mouse_wheel(self, delta_x: float, delta_y: float) -> None:
+        """Wheel (ipycanvas 0.14 sends the wheel's ``deltaX, deltaY``, no position).
+
+        When the canvas is active (clicked, and the pointer has not left it
+        since), zoom in (``delta_y < 0``) or out about the last pointer
+        position; otherwise do nothing.
+        """
+        self.wheel_events += 1
+        if not self.session.canvas_active or not delta_y:
+            return
+        with self.project.reporting_errors():
+            self.zoom(WHEEL_STEP if delta_y < 0 else 1 / WHEEL_STEP, self.session.pointer)

@@ -3,8 +3,12 @@
 pythreejs is unmaintained (three.js r97), so this module is the only one that
 imports it and offers a narrow interface: build it with a project, call
 :meth:`SkeletonView.update` (it also follows the project's change events).
-The camera is placed through traits (position, up, controls target), never
-one-shot calls, so a page that connects late shows the same view.
+The camera is placed through traits (position, up, quaternion, controls
+target), never one-shot calls, and the camera and controls are created with
+them (no later update), so a page that connects late (Voila) shows the same
+first view. Bone volumes (ellipsoids) and joints (spheres scaled to the
+model) are drawn by default: WebGL lines are one pixel wide. While the studio
+plays, the view waits and catches up when playback stops.
 
 The current frame is drawn as a textured rectangle on the world image plane
 (Z = 0) where the project's camera maps it, so the model stands embedded in
@@ -41,10 +45,12 @@ class SkeletonView:
         *,
         width: int = 480,
         height: int = 360,
-        show_volumes: bool = False,
+        show_volumes: bool = True,
         show_image: bool = True,
+        session=None,
     ):
         self.project = project
+        self.session = session
         self.show_volumes = show_volumes
         self.show_image = show_image
         n = project.skeleton.n_segments
@@ -58,7 +64,7 @@ class SkeletonView:
         self._joint_attr = p3.BufferAttribute(array=np.zeros((n, 3), np.float32), normalized=False)
         self._joints = p3.Points(
             p3.BufferGeometry(attributes={"position": self._joint_attr}),
-            p3.PointsMaterial(color="#ff8000", size=0.03),
+            p3.PointsMaterial(color="#ff8000", size=self._joint_size()),
         )
         self._selected = p3.Mesh(
             p3.SphereBufferGeometry(radius=0.04, widthSegments=12, heightSegments=8),
@@ -78,7 +84,12 @@ class SkeletonView:
             background="#202428",
         )
         self.camera = p3.PerspectiveCamera(fov=35, aspect=width / height, near=0.05, far=200)
-        self.controls = p3.OrbitControls(controlling=self.camera)
+        eye, up, quaternion, target = self.home_view()
+        self.camera.position, self.camera.up, self.camera.quaternion = eye, up, quaternion
+        # rotateSpeed: a drag across the whole view height turns it ~ 180 degrees
+        self.controls = p3.OrbitControls(
+            controlling=self.camera, target=target, rotateSpeed=0.5, zoomSpeed=0.6
+        )
         self.widget = p3.Renderer(
             camera=self.camera,
             scene=self.scene,
@@ -91,7 +102,7 @@ class SkeletonView:
         self._build_image_plane()
         self._build_volumes()
         self.update()
-        self.reset_camera()
+        self._stale = False
         project.observe(self._on_project_change)
 
     # ------------------------------------------------------------------ building
@@ -163,7 +174,16 @@ class SkeletonView:
         self.update()
 
     # ------------------------------------------------------------------ updating
+    def _joint_size(self) -> float:
+        """Joint marker size in metres: 3 % of the model's longest side."""
+        world = self.project.world_transforms(self.project.view.frame)
+        ext = np.ptp(world[:, :3, 3], axis=0).max()
+        return float(max(0.02, 0.03 * ext))
+
     def _on_project_change(self, what: set[str]) -> None:
+        if self.session is not None and self.session.playing:
+            self._stale = True  # catch_up() when playback stops
+            return
         if "skeleton" in what and self._volumes:
             for mesh in self._volumes:
                 if mesh is not None:
@@ -174,6 +194,14 @@ class SkeletonView:
             self.update()
         if self.show_image and what & {"frame", "layer", "pipeline"}:
             self._texture.data = self._texture_data()
+
+    def catch_up(self) -> None:
+        """Show the current frame after playback (the view waits while the studio plays)."""
+        if self._stale:
+            self._stale = False
+            self.update()
+            if self.show_image and self._texture is not None:
+                self._texture.data = self._texture_data()
 
     def update(self) -> None:
         """Move bones, joints and volumes to the pose of the current frame."""
@@ -202,19 +230,34 @@ class SkeletonView:
             m = w @ local
             mesh.matrix = tuple(float(x) for x in m.T.ravel())  # three.js: column-major
 
-    def reset_camera(self) -> None:
-        """Look at the image plane and the model from in front, a little from the side
-        and above, with the whole image in view (set through traits)."""
-        centre, width, height = self._image_rect()
-        span = max(width, height * self.camera.aspect)
-        # distance at which the image width fills the horizontal field of view
+    def home_view(self):
+        """The first view: eye, up, quaternion and target (all lists of floats).
+
+        It looks at the model in the current frame from in front, a little from
+        the side and above, the model filling about 80 % of the view's width.
+        """
+        world = self.project.world_transforms(self.project.view.frame)
+        pts = world[:, :3, 3]
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = (lo + hi) / 2
+        size = max(hi[0] - lo[0], (hi[1] - lo[1]) * self.camera.aspect, 0.5)
         half_fov = np.radians(self.camera.fov) / 2
-        distance = 0.55 * span / np.tan(half_fov) / max(self.camera.aspect, 1e-6) * 1.1
-        eye = centre + np.array([0.25, 0.2, 1.0]) * distance
-        self.camera.position = [float(v) for v in eye]
-        self.camera.up = [0.0, 1.0, 0.0]
-        self.camera.quaternion = look_at_quaternion(eye, centre)
-        self.controls.target = [float(c) for c in centre]
+        distance = 0.5 * size / 0.8 / (np.tan(half_fov) * self.camera.aspect)
+        eye = centre + np.array([0.25, 0.2, 1.0]) / np.linalg.norm([0.25, 0.2, 1.0]) * distance
+        return (
+            [float(v) for v in eye],
+            [0.0, 1.0, 0.0],
+            look_at_quaternion(eye, centre),
+            [float(c) for c in centre],
+        )
+
+    def reset_camera(self) -> None:
+        """Back to the first view (set through traits)."""
+        eye, up, quaternion, target = self.home_view()
+        self.camera.position = eye
+        self.camera.up = up
+        self.camera.quaternion = quaternion
+        self.controls.target = target
 
 
 def look_at_quaternion(eye, target, up=(0.0, 1.0, 0.0)) -> list[float]:

@@ -1,26 +1,35 @@
 """The studio: one app with the frame canvas, 3D view, timeline and work panels.
 
-Every button calls a :class:`fauna_nb.Project` method inside
-``project.reporting_errors()``, so failures show in the app's error bar; the
-studio keeps no state of its own beyond its widgets.
+Every button calls a :class:`fauna_nb.Project` method through the studio's
+:class:`~fauna_nb.widgets.session.StudioSession` (``session.run``), so
+successes and failures are logged in the app's words, and the error bar
+clears on the next success. The session holds the studio's own state
+(playback, drag, canvas focus, messages); the Project holds the work.
+
+Layout: the frame canvas takes the output's width (up to its resolution);
+the 3D view sits beside it when there is room and wraps below otherwise
+(the "3D" toggle: auto, below or hidden), so nothing scrolls sideways.
 """
 
 from __future__ import annotations
 
 import html
 import threading
+import time
 
 import ipywidgets as W
 import numpy as np
 
 from ..project import LAYERS, MODES
 from .frame_canvas import FrameCanvas
+from .session import FORCE_PRESETS, StudioSession, key_span, segment_group, track_between_keys
 from .skeleton_view import SkeletonView
-from .timeline import Timeline
+from .timeline import PLAY_REFRESH_S, Timeline
 
 __all__ = ["Studio"]
 
 AXIS_NAMES = ("flexion", "abduction", "rotation")
+VIEW3D_PLACES = ("auto", "below", "hidden")
 
 
 class Studio:
@@ -30,9 +39,15 @@ class Studio:
     ----------
     project : fauna_nb.Project
     canvas_width : int
-        Width of the frame canvas in pixels.
+        Resolution (width) of the frame canvas in pixels; it is displayed at
+        the output's width up to this.
     show_3d : bool
         Include the pythreejs skeleton view.
+
+    Attributes
+    ----------
+    session : StudioSession
+        The studio's own state: playback, drag, canvas focus, message log.
 
     Examples
     --------
@@ -42,31 +57,44 @@ class Studio:
 
     def __init__(self, project, *, canvas_width: int = 960, show_3d: bool = True):
         self.project = project
-        self.canvas = FrameCanvas(project, max_width=canvas_width)
-        self.view3d = SkeletonView(project) if show_3d else None
-        self.timeline = Timeline(project, width=min(canvas_width, 700))
+        self.session = StudioSession(project)
+        self.canvas = FrameCanvas(project, max_width=canvas_width, session=self.session)
+        self.view3d = (
+            SkeletonView(project, show_volumes=True, session=self.session) if show_3d else None
+        )
+        self.timeline = Timeline(project, width=canvas_width, session=self.session)
         self._stop_event = threading.Event()
         self._syncing = False
         self._worker: threading.Thread | None = None
+        self._n_errors = len(project.view.errors)
+        self._last_refresh = 0.0
         self.errors = W.HTML(layout=W.Layout(min_height="1.5em"))
         self.errors.add_class("fauna-errors")
-        self.status = W.HTML()
+        self.status = W.HTML(layout=W.Layout(width="100%"))
         self.status.add_class("fauna-status")
+        self.log = W.HTML(layout=W.Layout(width="100%"))
+        self.log.add_class("fauna-log")
+        self.help = W.HTML(self.session.help_html(), layout=W.Layout(display="none"))
+        self.help.add_class("fauna-help-overlay")
         self._build_toolbar()
         self._build_panels()
-        views = [self.canvas.widget] + ([self.view3d.widget] if self.view3d else [])
+        self._build_views(canvas_width)
         self.widget = W.VBox(
             [
                 self.toolbar,
-                W.HBox(views),
+                self.help,
+                self.views,
                 self.timeline.widget,
-                self.panels,
                 self.status,
                 self.errors,
-            ]
+                self.panels,
+                self.log,
+            ],
+            layout=W.Layout(width="100%", max_width="100%", overflow="hidden"),
         )
         self.widget.add_class("fauna-studio")
         project.observe(self._on_project_change)
+        self.session.observe(self._on_session_change)
         self.canvas.widget.on_key_down(self.on_key_down)
         self.refresh()
 
@@ -76,39 +104,113 @@ class Studio:
         display(self.widget)
 
     # ------------------------------------------------------------------ building
+    def _build_views(self, canvas_width: int) -> None:
+        self.canvas_box = W.Box(
+            [self.canvas.widget],
+            layout=W.Layout(flex="1 1 480px", min_width="240px", max_width=f"{canvas_width}px"),
+        )
+        self.canvas_box.add_class("fauna-canvas-box")
+        children = [self.canvas_box]
+        if self.view3d is not None:
+            self.reset_3d = W.Button(
+                description="reset view", icon="home", tooltip="3D view: look from the front again",
+                layout=W.Layout(width="auto"),
+            )
+            self.reset_3d.on_click(lambda _b: self._call(self.view3d.reset_camera))
+            self.view3d_box = W.VBox(
+                [self.view3d.widget, W.HBox([self.reset_3d, W.HTML(
+                    "<small>drag: rotate &middot; right-drag: pan &middot; wheel: zoom</small>")])],
+                layout=W.Layout(flex="0 0 auto"),
+            )
+            self.view3d_box.add_class("fauna-view3d-box")
+            children.append(self.view3d_box)
+        self.views = W.Box(
+            children,
+            layout=W.Layout(
+                width="100%", display="flex", flex_flow="row wrap", align_items="flex-start",
+                grid_gap="8px",
+            ),
+        )
+        self.views.add_class("fauna-views")
+
+    def set_view3d_place(self, place: str) -> None:
+        """Where the 3D view goes: ``"auto"`` (beside when there is room, else below),
+        ``"below"`` or ``"hidden"``."""
+        if place not in VIEW3D_PLACES:
+            raise ValueError(f"the 3D view's place must be one of {VIEW3D_PLACES}, got {place!r}")
+        if self.view3d is None:
+            return
+        self.views.layout.flex_flow = "column" if place == "below" else "row wrap"
+        self.view3d_box.layout.display = "none" if place == "hidden" else None
+        if self.view3d_place.value != place:
+            self.view3d_place.value = place
+
     def _build_toolbar(self) -> None:
         p = self.project
         self.mode = W.ToggleButtons(
             options=list(MODES),
             value=p.view.mode,
             tooltips=[
-                "click to add points",
-                "drag points or contours",
-                "drag to rotate a contour",
-                "click to delete a point",
-                "drag to pan",
+                "click to add points (a); grab a point to drag it",
+                "drag points or whole contours (e)",
+                "drag to rotate a contour (r)",
+                "click a point to delete it (x)",
+                "drag to pan the view (p)",
             ],
-            style={"button_width": "64px"},
+            style={"button_width": "58px"},
         )
         self.mode.observe(lambda c: self._call(p.set_mode, c["new"]), names="value")
         self.layer = W.ToggleButtons(
-            options=list(LAYERS), value=p.view.layer, style={"button_width": "76px"}
+            options=list(LAYERS),
+            value=p.view.layer,
+            tooltips=["the video frame", "the preprocessed (edge) image the contours follow"],
+            style={"button_width": "76px"},
         )
         self.layer.observe(lambda c: self._call(p.set_layer, c["new"]), names="value")
-        self.contour = W.Dropdown(options=[], description="contour", layout=W.Layout(width="220px"))
+        self.contour = W.Dropdown(
+            options=[], description="contour", tooltip="the selected contour",
+            layout=W.Layout(width="200px"), style={"description_width": "52px"},
+        )
         self.contour.observe(self._on_contour_choice, names="value")
-        self.new_button = W.Button(description="new contour", icon="plus")
+        self.new_button = W.Button(
+            description="new contour", icon="plus", tooltip="the next clicks start a new contour",
+            layout=W.Layout(width="auto"),
+        )
         self.new_button.on_click(lambda _b: self._call(p.select, None))
-        self.undo_button = W.Button(description="undo", icon="undo")
-        self.undo_button.on_click(lambda _b: self._call(p.undo))
-        self.remove_button = W.Button(description="remove", icon="trash")
-        self.remove_button.on_click(lambda _b: self._call(self._remove_selected))
-        self.zoom_in = W.Button(icon="search-plus", layout=W.Layout(width="40px"))
-        self.zoom_out = W.Button(icon="search-minus", layout=W.Layout(width="40px"))
-        self.zoom_reset = W.Button(icon="expand", layout=W.Layout(width="40px"))
+        self.undo_button = W.Button(
+            description="undo", icon="undo", tooltip="undo the last edit of the contour (z)",
+            layout=W.Layout(width="auto"),
+        )
+        self.undo_button.on_click(
+            lambda _b: self._run(p.undo, action="undo", done=lambda r: f"undone: {r}" if r else "")
+        )
+        self.remove_button = W.Button(
+            description="remove", icon="trash", tooltip="remove the selected contour",
+            layout=W.Layout(width="auto"),
+        )
+        self.remove_button.on_click(
+            lambda _b: self._run(self._remove_selected, action="remove the contour",
+                                 done=lambda n: f"removed contour {n}")
+        )
+        small = W.Layout(width="36px")
+        self.zoom_in = W.Button(icon="search-plus", tooltip="zoom in (q)", layout=small)
+        self.zoom_out = W.Button(icon="search-minus", tooltip="zoom out (shift+q)", layout=small)
+        self.zoom_reset = W.Button(icon="expand", tooltip="whole frame (0)", layout=small)
         self.zoom_in.on_click(lambda _b: self._call(self.canvas.zoom, 1.5))
         self.zoom_out.on_click(lambda _b: self._call(self.canvas.zoom, 1 / 1.5))
         self.zoom_reset.on_click(lambda _b: self._call(self.canvas.reset_view))
+        self.help_button = W.ToggleButton(
+            icon="keyboard-o", tooltip="keyboard shortcuts (? or h)", layout=small
+        )
+        self.help_button.observe(lambda c: self._show_help(c["new"]), names="value")
+        self.view3d_place = W.Dropdown(
+            options=list(VIEW3D_PLACES), value="auto", description="3D",
+            tooltip="3D view: beside the frame when there is room, below it, or hidden",
+            layout=W.Layout(width="130px"), style={"description_width": "24px"},
+        )
+        self.view3d_place.observe(
+            lambda c: self._call(self.set_view3d_place, c["new"]), names="value"
+        )
         self.toolbar = W.HBox(
             [
                 self.mode,
@@ -120,56 +222,141 @@ class Studio:
                 self.zoom_in,
                 self.zoom_out,
                 self.zoom_reset,
+                self.help_button,
+                self.view3d_place,
             ]
         )
         self.toolbar.layout.flex_flow = "row wrap"
+        self.toolbar.add_class("fauna-toolbar")
+
+    def _show_help(self, show: bool) -> None:
+        self.session.show_help = bool(show)
+        self.help.layout.display = None if show else "none"
+        if self.help_button.value != bool(show):
+            self.help_button.value = bool(show)
 
     def _build_panels(self) -> None:
         p = self.project
         n = p.n_frames
+        wide = {"description_width": "initial"}
         # tracking
-        self.track_direction = W.ToggleButtons(options=["forward", "backward"])
-        self.track_predict = W.Dropdown(
-            options=["flow", "copy", "extrapolate"], value="flow", description="predict"
+        start, stop = key_span(p, p.view.frame)
+        self.track_from = W.BoundedIntText(
+            value=start, min=0, max=n - 1, description="from frame", style=wide,
+            tooltip="first frame of the span (defaults to the key frame before the current one)",
+            layout=W.Layout(width="150px"),
         )
         self.track_to = W.BoundedIntText(
-            value=min(n - 1, p.view.frame + 10), min=0, max=n - 1, description="to frame"
+            value=stop, min=0, max=n - 1, description="to frame", style=wide,
+            tooltip="last frame of the span (defaults to the next key frame)",
+            layout=W.Layout(width="140px"),
         )
-        self.track_run = W.Button(description="track", icon="play", button_style="primary")
-        self.track_stop = W.Button(description="stop", icon="stop", disabled=True)
+        self.track_direction = W.ToggleButtons(
+            options=[("forward: from -> to", "forward"), ("backward: to -> from", "backward")],
+            value="forward",
+            tooltips=["start at 'from' and track toward 'to'",
+                      "start at 'to' and track back toward 'from'"],
+            style={"button_width": "150px"},
+        )
+        self.track_predict = W.Dropdown(
+            options=["flow", "copy", "extrapolate"], value="flow", description="predict",
+            tooltip="how each next frame is guessed before the contour relaxes to the edges",
+            layout=W.Layout(width="170px"), style={"description_width": "50px"},
+        )
+        self.track_preset = W.ToggleButtons(
+            options=list(FORCE_PRESETS), value="outline",
+            tooltips=["free outline: relative lengths, strong edge pull",
+                      "leg: keeps lengths and bends (absolute lengths)",
+                      "stiff: shape kept, edges pull gently"],
+            style={"button_width": "70px"},
+        )
+        self.force_length = W.BoundedFloatText(
+            min=0, max=20, step=0.1, description="length", tooltip="length spring weight",
+            layout=W.Layout(width="130px"), style={"description_width": "45px"},
+        )
+        self.force_angle = W.BoundedFloatText(
+            min=0, max=20, step=0.1, description="angle", tooltip="bending stiffness weight",
+            layout=W.Layout(width="130px"), style={"description_width": "45px"},
+        )
+        self.force_edge = W.BoundedFloatText(
+            min=0, max=20, step=0.1, description="edge", tooltip="image edge pull weight",
+            layout=W.Layout(width="130px"), style={"description_width": "45px"},
+        )
+        self.force_length_mode = W.Dropdown(
+            options=["relative", "absolute"], description="lengths",
+            tooltip="relative: the contour may grow or shrink; absolute: it keeps its lengths",
+            layout=W.Layout(width="170px"), style={"description_width": "50px"},
+        )
+        self.track_preset.observe(lambda c: self._apply_preset(c["new"]), names="value")
+        self._apply_preset("outline")
+        self.track_run = W.Button(
+            description="track between key frames", icon="play", button_style="primary",
+            tooltip="track the selected contour (all when none) over the span",
+            layout=W.Layout(width="auto"),
+        )
+        self.track_stop = W.Button(description="stop", icon="stop", disabled=True,
+                                   tooltip="stop after the current frame")
         self.track_progress = W.IntProgress(min=0, max=1, value=0)
         self.track_run.on_click(lambda _b: self._call(self.run_tracking))
         self.track_stop.on_click(lambda _b: self._stop_event.set())
         track_panel = W.VBox(
             [
-                W.HBox([self.track_direction, self.track_predict, self.track_to]),
-                W.HBox([self.track_run, self.track_stop, self.track_progress]),
+                W.HBox([self.track_from, self.track_to, self.track_direction],
+                       layout=W.Layout(flex_flow="row wrap")),
+                W.HBox([self.track_predict, self.track_preset, self.force_length_mode],
+                       layout=W.Layout(flex_flow="row wrap")),
+                W.HBox([self.force_length, self.force_angle, self.force_edge],
+                       layout=W.Layout(flex_flow="row wrap")),
+                W.HBox([self.track_run, self.track_stop, self.track_progress],
+                       layout=W.Layout(flex_flow="row wrap")),
             ]
         )
         # anchoring
         sk = p.skeleton
-        self.anchor_candidates = W.Dropdown(description="anchor to", layout=W.Layout(width="320px"))
-        self._fill_candidates()
-        self.anchor_button = W.Button(description="anchor contour", icon="anchor")
+        self.anchor_group = W.Dropdown(
+            description="part", tooltip="limb and side, or body part",
+            layout=W.Layout(width="240px"), style={"description_width": "36px"},
+        )
+        self.anchor_candidates = W.Dropdown(
+            description="anchor to", tooltip="the model segments the contour's points attach to",
+            layout=W.Layout(width="300px"), style={"description_width": "64px"},
+        )
+        self.anchor_group.observe(lambda c: self._fill_candidates(c["new"]), names="value")
+        self._fill_groups()
+        self.anchor_button = W.Button(
+            description="anchor contour", icon="anchor",
+            tooltip="attach the selected contour's points to the model in this frame",
+            layout=W.Layout(width="auto"),
+        )
         self.anchor_button.on_click(lambda _b: self._call(self.anchor_selected))
-        anchor_panel = W.HBox([self.anchor_candidates, self.anchor_button])
+        self.anchor_note = W.HTML()
+        anchor_panel = W.VBox(
+            [W.HBox([self.anchor_group, self.anchor_candidates, self.anchor_button],
+                    layout=W.Layout(flex_flow="row wrap")),
+             self.anchor_note]
+        )
         # model
         self.withers = W.FloatSlider(
-            value=15.2, min=5.0, max=22.0, step=0.1, description="withers (hh)"
+            value=15.2, min=5.0, max=22.0, step=0.1, description="withers (hh)", style=wide,
+            tooltip="height at the withers in hands (1 hh = 4 in = 10.16 cm)",
         )
         self.conformation = W.Dropdown(
             options=["(keep)", "pony", "arabian_yearling", "warmblood", "percheron"],
-            description="type",
+            description="type", layout=W.Layout(width="220px"),
         )
-        self.rescale_button = W.Button(description="rescale model", icon="arrows-alt")
+        self.rescale_button = W.Button(description="rescale model", icon="arrows-alt",
+                                       layout=W.Layout(width="auto"))
         self.rescale_button.on_click(lambda _b: self._call(self.rescale))
-        self.show_volumes = W.Checkbox(value=False, description="bone volumes in 3D")
+        self.show_volumes = W.Checkbox(
+            value=self.view3d is not None, description="bone volumes in 3D", indent=False
+        )
         if self.view3d is not None:
             self.show_volumes.observe(
                 lambda c: self._call(self.view3d.set_show_volumes, c["new"]), names="value"
             )
         model_panel = W.HBox(
-            [self.conformation, self.withers, self.rescale_button, self.show_volumes]
+            [self.conformation, self.withers, self.rescale_button, self.show_volumes],
+            layout=W.Layout(flex_flow="row wrap"),
         )
         # pose
         self.joint = W.Dropdown(options=sk.names, value=sk.names[0], description="segment")
@@ -181,58 +368,116 @@ class Studio:
                 max=180,
                 step=0.5,
                 description=f"{a} (deg)",
+                style=wide,
                 continuous_update=False,
             )
             for a in AXIS_NAMES
         ]
         for axis, s in enumerate(self.angle_sliders):
             s.observe(lambda c, axis=axis: self._call(self._on_angle, axis, c), names="value")
-        self.keyframe_button = W.Button(description="set key frame", icon="key")
-        self.keyframe_button.on_click(lambda _b: self._call(p.set_keyframe))
+        self.keyframe_button = W.Button(description="set key frame", icon="key",
+                                        tooltip="make the model's pose here a key frame",
+                                        layout=W.Layout(width="auto"))
+        self.keyframe_button.on_click(
+            lambda _b: self._run(p.set_keyframe, action="set the key frame",
+                                 done=lambda _r: f"frame {p.view.frame} is a key frame")
+        )
         pose_panel = W.VBox(
-            [W.HBox([self.joint, self.keyframe_button]), W.HBox(self.angle_sliders)]
+            [W.HBox([self.joint, self.keyframe_button]),
+             W.HBox(self.angle_sliders, layout=W.Layout(flex_flow="row wrap"))]
         )
         # pull
-        self.pull_method = W.ToggleButtons(options=["torque", "lsq"], value="torque")
-        self.pull_button = W.Button(description="pull model", icon="magnet", button_style="primary")
+        self.pull_method = W.ToggleButtons(
+            options=["torque", "lsq"], value="torque",
+            tooltips=["virtual torques (the paper's pull)", "damped least squares"],
+        )
+        self.pull_button = W.Button(description="pull model", icon="magnet",
+                                    button_style="primary", layout=W.Layout(width="auto"),
+                                    tooltip="pull the model to the anchored contours")
         self.pull_button.on_click(lambda _b: self._call(self.run_pull))
-        self.plot = W.Output(layout=W.Layout(width="640px"))
+        self.plot = W.Output(layout=W.Layout(width="100%", max_width="640px"))
         pull_panel = W.VBox([W.HBox([self.pull_method, self.pull_button]), self.plot])
         # save
-        self.save_path = W.Text(value=f"{p.name}.fauna", description="file")
-        self.save_overwrite = W.Checkbox(value=False, description="overwrite")
-        self.save_button = W.Button(description="save project", icon="save")
+        self.save_path = W.Text(value=f"{p.name}.fauna", description="file",
+                                tooltip="project file to write")
+        self.save_overwrite = W.Checkbox(value=False, description="overwrite", indent=False)
+        self.save_button = W.Button(description="save project", icon="save",
+                                    tooltip="save the project (w)", layout=W.Layout(width="auto"))
         self.save_button.on_click(lambda _b: self._call(self.save))
-        save_panel = W.HBox([self.save_path, self.save_overwrite, self.save_button])
+        save_panel = W.HBox([self.save_path, self.save_overwrite, self.save_button],
+                            layout=W.Layout(flex_flow="row wrap"))
         self.panels = W.Tab(
-            children=[track_panel, anchor_panel, model_panel, pose_panel, pull_panel, save_panel]
+            children=[track_panel, anchor_panel, model_panel, pose_panel, pull_panel, save_panel],
+            layout=W.Layout(width="100%"),
         )
         for i, t in enumerate(["Track", "Anchor", "Model", "Pose", "Pull & plot", "Save"]):
             self.panels.set_title(i, t)
 
-    def _fill_candidates(self) -> None:
+    def _apply_preset(self, name: str) -> None:
+        w = FORCE_PRESETS[name]
+        self.force_length.value = w["length"]
+        self.force_angle.value = w["angle"]
+        self.force_edge.value = w["edge"]
+        self.force_length_mode.value = w["length_mode"]
+
+    def forces(self):
+        """The :class:`~fauna_nb.contours.forces.Forces` of the track panel."""
+        from ..contours.forces import Forces
+
+        return Forces(
+            length=float(self.force_length.value),
+            length_mode=self.force_length_mode.value,
+            angle=float(self.force_angle.value),
+            edge=float(self.force_edge.value),
+        )
+
+    def _candidate_options(self) -> dict[str, list]:
         from ..model.supersegments import auto_supersegments
 
         sk = self.project.skeleton
-        opts = [("all segments", "all"), ("world (background)", "world")]
-        opts += [
-            (f"supersegment {s.name}", f"supersegment:{s.name}")
-            for s in auto_supersegments(sk)
-            if len(s.segments) > 1
-        ]
-        opts += [(f"segment {n}", f"segment:{n}") for n in sk.names]
+        groups: dict[str, list] = {
+            "whole model": [("all segments", "all")],
+            "background": [("world (the background)", "world")],
+        }
+        sup = [(f"supersegment {s.name}", f"supersegment:{s.name}")
+               for s in auto_supersegments(sk) if len(s.segments) > 1]
+        if sup:
+            groups["supersegments"] = sup
+        for n in sk.names:
+            groups.setdefault(segment_group(n), []).append((f"segment {n}", f"segment:{n}"))
+        return groups
+
+    def _fill_groups(self) -> None:
+        self._groups = self._candidate_options()
+        names = list(self._groups)
+        self.anchor_group.options = [(f"{g} ({len(v)})", g) for g, v in self._groups.items()]
+        self.anchor_group.value = names[0]
+        self._fill_candidates(names[0])
+
+    def _fill_candidates(self, group: str | None = None) -> None:
+        """Fill the 'anchor to' list with the candidates of a group (limb, side, part)."""
+        if group is None:
+            self._fill_groups()
+            return
+        opts = self._groups.get(group, [])
         self.anchor_candidates.options = opts
-        self.anchor_candidates.value = "all"
+        if opts:
+            self.anchor_candidates.value = opts[0][1]
 
     # ------------------------------------------------------------------ actions
     def _call(self, fn, *args, **kwargs):
-        with self.project.reporting_errors():
-            return fn(*args, **kwargs)
+        """Call a user action; a failure is logged and shown in the app's words."""
+        return self.session.run(fn, *args, **kwargs)
 
-    def _remove_selected(self) -> None:
-        if self.project.view.selected is None:
+    def _run(self, fn, *args, action=None, done=None, **kwargs):
+        return self.session.run(fn, *args, action=action, done=done, **kwargs)
+
+    def _remove_selected(self) -> str:
+        name = self.project.view.selected
+        if name is None:
             raise ValueError("select a contour to remove")
-        self.project.remove_contour(self.project.view.selected)
+        self.project.remove_contour(name)
+        return name
 
     def _on_contour_choice(self, change) -> None:
         name = change["new"]
@@ -240,8 +485,12 @@ class Studio:
             self._call(self.project.select, name)
 
     def run_tracking(self, *, background: bool = True) -> None:
-        """Track the selected contour (all when none) to the 'to frame', in a worker thread.
+        """Track the selected contour (all when none) over the panel's span, in a worker thread.
 
+        The span is 'from frame' to 'to frame' (by default the key frames
+        around the current frame); forward starts at 'from', backward at
+        'to'. Uses ``Project.track(..., between_keys=True)`` when the Project
+        has it (see :func:`~fauna_nb.widgets.session.track_between_keys`).
         The stop button ends the run after the current frame. With
         ``background=False`` (tests, scripts) the call blocks.
         """
@@ -249,29 +498,32 @@ class Studio:
         if self._worker is not None and self._worker.is_alive():
             raise RuntimeError("tracking is already running: stop it first")
         names = [p.view.selected] if p.view.selected else None
-        start, stop = p.view.frame, int(self.track_to.value)
-        direction = "forward" if stop >= start else "backward"
-        self.track_direction.value = direction
+        start, stop = int(self.track_from.value), int(self.track_to.value)
+        direction = self.track_direction.value
+        if start > stop:
+            raise ValueError(
+                f"'from frame' ({start}) is after 'to frame' ({stop}): swap them, and pick "
+                "'backward' to track toward the start of the clip"
+            )
+        forces = self.forces()
         self._stop_event.clear()
-        total = abs(stop - start) + 1
+        total = stop - start + 1
         self.track_progress.max, self.track_progress.value = total, 0
 
         def should_stop() -> bool:
             self.track_progress.value = min(total, self.track_progress.value + 1)
             return self._stop_event.is_set()
 
+        label = names[0] if names else "all contours"
+
         def work():
             try:
-                with p.reporting_errors():
-                    p.track(
-                        names,
-                        start=start,
-                        stop=stop,
-                        direction=direction,
-                        predict=self.track_predict.value,
-                        progress=False,
-                        should_stop=should_stop,
-                    )
+                self.session.run(
+                    track_between_keys, p, names, start=start, stop=stop, direction=direction,
+                    predict=self.track_predict.value, progress=False, should_stop=should_stop,
+                    forces=forces, action="track",
+                    done=lambda _r: f"tracked {label} {direction} over frames {start}-{stop}",
+                )
             finally:
                 self.track_run.disabled = False
                 self.track_stop.disabled = True
@@ -296,6 +548,8 @@ class Studio:
         if p.view.selected is None:
             raise ValueError("select a contour to anchor")
         p.anchor(p.view.selected, candidates=self.anchor_candidates.value)
+        self.session.say(f"anchored {p.view.selected} in frame {p.view.frame} "
+                         f"({self.anchor_candidates.label})")
 
     def rescale(self) -> None:
         """Apply the model panel: conformation preset, then withers height in hands."""
@@ -303,7 +557,8 @@ class Studio:
         self.project.rescale(
             conformation=conf, withers_height=float(self.withers.value), unit="hands"
         )
-        self._fill_candidates()
+        self._fill_groups()
+        self.session.say(f"model rescaled to {self.withers.value:.1f} hands")
 
     def _on_joint(self, name: str) -> None:
         self.project.select_joint(name)
@@ -345,24 +600,38 @@ class Studio:
         result = self.project.pull(method=self.pull_method.value)
         res = np.asarray(result.residuals, float)
         ok = np.isfinite(res)
-        self.status.value = (
-            f"pulled {int(ok.sum())} frames, mean residual "
+        self.session.say(
+            f"model pulled in {int(ok.sum())} frames, mean distance to the contours "
             f"{np.nanmean(res) if ok.any() else float('nan'):.2f} px"
         )
         self.plot_motion()
 
     def plot_motion(self) -> None:
-        """Plot the selected joint's angles over the clip in the pull panel."""
+        """Plot the selected joint's angles over the pulled frames in the pull panel.
+
+        The x axis spans the frames that have a pulled pose (all frames when
+        nothing was pulled), the y axis the angles plotted.
+        """
         import matplotlib.pyplot as plt
 
         p = self.project
         i = p.skeleton.index(self.joint.value)
         m = p.current_motion()
+        times = np.asarray(m.times, float)
+        keep = np.ones(len(times), bool)
+        if p.residuals is not None and np.isfinite(p.residuals).any():
+            res = np.asarray(p.residuals, float)
+            keep = np.isfinite(res)
+            keep[p.keyframe_frames()] = True
+        idx = np.flatnonzero(keep)
+        lo, hi = idx.min(), idx.max()
         self.plot.clear_output(wait=True)
         with self.plot:
             fig, ax = plt.subplots(figsize=(6.4, 2.4))
             for axis, name in enumerate(AXIS_NAMES):
-                ax.plot(m.times, np.degrees(m.rotations[:, i, axis]), label=name)
+                ax.plot(times[lo : hi + 1], np.degrees(m.rotations[lo : hi + 1, i, axis]),
+                        label=name)
+            ax.set_xlim(times[lo], times[hi] if hi > lo else times[lo] + 1.0 / p.video.fps)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(f"{self.joint.value} (deg)")
             ax.legend(loc="upper right", fontsize="small")
@@ -372,37 +641,117 @@ class Studio:
     def save(self):
         """Save the project to the path in the save panel."""
         path = self.project.save(self.save_path.value, overwrite=self.save_overwrite.value)
-        self.status.value = f"saved {html.escape(str(path))}"
+        self.session.say(f"saved the project to {path}")
         return path
 
-    def on_key_down(self, key: str, *_flags) -> None:
-        """Keyboard shortcuts on the canvas: arrows step frames, a/e/r/d/p pick the mode,
-        z undoes."""
-        shortcuts = {"a": "add", "e": "edit", "r": "rotate", "d": "delete", "p": "pan"}
-        if key == "ArrowRight":
-            self.timeline.step(+1)
-        elif key == "ArrowLeft":
-            self.timeline.step(-1)
-        elif key in shortcuts:
-            self._call(self.project.set_mode, shortcuts[key])
-        elif key == "z":
-            self._call(self.project.undo)
+    def on_key_down(self, key: str, shift: bool = False, *_flags) -> None:
+        """Keyboard shortcuts on the canvas (see :data:`~fauna_nb.widgets.session.SHORTCUTS`)."""
+        action = self.session.action_for_key(key, bool(shift))
+        if action is None:
+            return
+        s = self.session
+        if action.startswith("mode:"):
+            self._call(self.project.set_mode, action[5:])
+            return
+        handlers = {
+            "next_frame": lambda: self.timeline.step(+1),
+            "previous_frame": lambda: self.timeline.step(-1),
+            "next_keyframe": lambda: self._call(s.go_keyframe, +1),
+            "previous_keyframe": lambda: self._call(s.go_keyframe, -1),
+            "next_attention": lambda: self._goto_attention(+1),
+            "previous_attention": lambda: self._goto_attention(-1),
+            "toggle_play": self.timeline.toggle_play,
+            "save": lambda: self._call(self.save, action="save"),
+            "undo": lambda: self._call(self.project.undo),
+            "zoom_in": lambda: self._call(self.canvas.zoom, 1.5, s.pointer),
+            "zoom_out": lambda: self._call(self.canvas.zoom, 1 / 1.5, s.pointer),
+            "zoom_reset": lambda: self._call(self.canvas.reset_view),
+            "help": lambda: self._show_help(not s.show_help),
+        }
+        handlers[action]()
+
+    def _goto_attention(self, direction: int) -> None:
+        f = self._call(self.session.go_attention, direction)
+        if f is None and not self.session.error:
+            self.session.say("no other frame needs attention")
 
     # ------------------------------------------------------------------ refresh
+    def _on_session_change(self, what: set[str]) -> None:
+        if "messages" in what:
+            self._show_messages()
+        if "play" in what and not self.session.playing:
+            if self.view3d is not None:
+                self.view3d.catch_up()
+            self.refresh()
+
     def _on_project_change(self, what: set[str]) -> None:
+        if "errors" in what:
+            errors = self.project.view.errors
+            if errors and len(errors) != self._n_errors and not self.session.running:
+                self.session.fail(self.session.app_words(errors[-1]))
+            self._n_errors = len(errors)
+        elif self.session.error is not None and what - {"frame", "draft"}:
+            # the next successful change clears the error bar (the log keeps it)
+            self.session.error = None
+            self._show_messages()
+        if what & {"frame", "selection"} and not self.session.playing:
+            p = self.project
+            start, stop = key_span(p, p.view.frame, p.view.selected)
+            self.track_from.value, self.track_to.value = start, stop
         if what & {
             "contours",
             "selection",
             "mode",
             "layer",
-            "errors",
             "frame",
             "anchors",
             "keyframes",
             "motion",
             "draft",
         }:
+            if self.session.playing:
+                now = time.perf_counter()
+                if now - self._last_refresh < PLAY_REFRESH_S:
+                    return
+                self._last_refresh = now
             self.refresh()
+
+    def _show_messages(self) -> None:
+        s = self.session
+        self.errors.value = (
+            f"<div style='color:#b00020'><b>Error:</b> {html.escape(s.error)}</div>"
+            if s.error else ""
+        )
+        lines = [
+            f"<div style='color:{'#b00020' if m.kind == 'error' else '#555'}'>"
+            f"{time.strftime('%H:%M:%S', time.localtime(m.time))} &nbsp; "
+            f"{html.escape(m.text)}</div>"
+            for m in reversed(s.messages)
+        ]
+        self.log.value = (
+            f"<div class='fauna-log-lines' style='font-size:90%'>{''.join(lines)}</div>"
+        )
+
+    def status_text(self) -> str:
+        """The status line: the selected contour in this frame, contours, anchors, mode."""
+        p = self.project
+        f = p.view.frame
+        sel = p.view.selected
+        if sel in p.tracks:
+            track = p.tracks[sel]
+            if track.has_frame(f):
+                n_here = int(np.isfinite(track.points[f]).all(axis=1).sum())
+                what = f"{sel}: {n_here} points here ({p.frame_status(sel, f).lower()})"
+            else:
+                what = f"{sel}: not in this frame"
+        else:
+            what = f"(new contour): {len(p.view.draft)} points"
+        present = sum(1 for t in p.tracks.values() if t.has_frame(f))
+        key = "key frame" if f in p.keyframe_frames() else "not a key frame"
+        return (
+            f"{len(p.tracks)} contours ({present} in this frame) · {what}"
+            f" · {len(p.anchors)} anchored · {key} · mode {p.view.mode}"
+        )
 
     def refresh(self) -> None:
         """Bring the controls in line with the project."""
@@ -418,17 +767,13 @@ class Studio:
             self.mode.value = p.view.mode
         if self.layer.value != p.view.layer:
             self.layer.value = p.view.layer
-        sel = p.view.selected
-        n_pts = p.tracks[sel].n_points if sel in p.tracks else len(p.view.draft)
-        label = sel if sel in p.tracks else "(new contour)"
         self.status.value = (
-            f"<span class='fauna-status-text'>frame {p.view.frame} · "
-            f"{len(names)} contours · {html.escape(str(label))}: {n_pts} points"
-            f" · {len(p.anchors)} anchored · mode {p.view.mode}</span>"
+            f"<span class='fauna-status-text'>{html.escape(self.status_text())}</span>"
         )
-        if p.view.errors:
-            self.errors.value = (
-                f"<div style='color:#b00020'><b>Error:</b> {html.escape(p.view.errors[-1])}</div>"
-            )
-        else:
-            self.errors.value = ""
+        f = p.view.frame
+        self.anchor_note.value = (
+            "" if f in p.keyframe_frames() or not p.keyframe_frames() else
+            f"<span style='color:#a06000'>Frame {f} is not a key frame: anchor where the model "
+            "matches the image (a key frame), or set one in the Pose tab.</span>"
+        )
+        self._show_messages()

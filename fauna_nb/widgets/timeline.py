@@ -1,8 +1,22 @@
-"""Timeline: play/pause, frame slider, step buttons, key-frame and anchor-frame marks."""
+"""Timeline: play/pause, frame slider, step buttons, key-frame and anchor-frame marks.
+
+Playback runs in a :class:`~fauna_nb.widgets.player.Player` at the video's
+frame rate (not a Play widget's interval); while it plays the slider and the
+labels follow at a few updates per second, and everything is brought in line
+when it pauses.
+"""
 
 from __future__ import annotations
 
+import time
+
 import ipywidgets as W
+
+from .player import Player
+from .session import StudioSession
+
+#: seconds between slider/label updates while playing
+PLAY_REFRESH_S = 0.25
 
 __all__ = ["Timeline", "marks_svg"]
 
@@ -25,7 +39,8 @@ def marks_svg(n_frames: int, keyframes, anchor_frames, current: int, width: int 
         return 4 + (width - 8) * (f / max(1, n_frames - 1))
 
     parts = [
-        f'<svg width="{width}" height="18" class="fauna-timeline-marks">',
+        f'<svg viewBox="0 0 {width} 18" preserveAspectRatio="none" '
+        f'style="width:100%;max-width:{width}px;height:18px" class="fauna-timeline-marks">',
         f'<rect x="0" y="7" width="{width}" height="4" fill="#ccc"/>',
     ]
     for f in sorted(set(int(k) for k in keyframes)):
@@ -48,10 +63,18 @@ class Timeline:
 
     The slider's value is the project's current frame: moving it calls
     ``project.set_frame``, and project frame changes move it back.
+
+    Parameters
+    ----------
+    project : fauna_nb.Project
+    width : int
+        Largest width of the slider and marks in pixels (they shrink with the output).
+    session : StudioSession, optional
     """
 
-    def __init__(self, project, *, width: int = 600):
+    def __init__(self, project, *, width: int = 600, session: StudioSession | None = None):
         self.project = project
+        self.session = session if session is not None else StudioSession(project)
         self.width = width
         n = len(project.video)
         fps = project.video.fps
@@ -60,54 +83,99 @@ class Timeline:
             min=0,
             max=n - 1,
             description="frame",
+            readout=False,
             continuous_update=True,
-            layout=W.Layout(width=f"{width}px"),
+            tooltip="current frame",
+            layout=W.Layout(flex="1 1 200px", min_width="120px", max_width=f"{width}px"),
         )
-        self.play = W.Play(
-            value=project.view.frame,
-            min=0,
-            max=n - 1,
-            step=1,
-            interval=max(10, int(1000 / fps)),
-            description="play",
+        self.play_button = W.ToggleButton(
+            value=False,
+            icon="play",
+            tooltip=f"play / pause at the video's {fps:.3g} frames/s (space)",
+            layout=W.Layout(width="40px"),
         )
-        W.jslink((self.play, "value"), (self.slider, "value"))
+        self.play = self.play_button  # the old name of the play control
+        self.loop = W.ToggleButton(
+            value=False, icon="repeat", tooltip="loop playback", layout=W.Layout(width="40px")
+        )
+        self.player = Player(n, fps, self._show_playing, on_stop=self._on_player_stop)
+        self.play_button.observe(self._on_play_toggle, names="value")
+        self.loop.observe(lambda c: setattr(self.player, "loop", bool(c["new"])), names="value")
         self.prev_button = W.Button(
             icon="step-backward",
-            tooltip="previous frame (left arrow)",
+            tooltip="previous frame (s or left arrow)",
             layout=W.Layout(width="40px"),
         )
         self.next_button = W.Button(
-            icon="step-forward", tooltip="next frame (right arrow)", layout=W.Layout(width="40px")
+            icon="step-forward",
+            tooltip="next frame (d or right arrow)",
+            layout=W.Layout(width="40px"),
         )
-        self.marks = W.HTML()
-        self.label = W.HTML()
+        self.marks = W.HTML(layout=W.Layout(width="100%"))
+        self.label = W.HTML(layout=W.Layout(width="11em", min_width="11em"))
+        self.label.add_class("fauna-frame-label")
         self.prev_button.on_click(lambda _b: self.step(-1))
         self.next_button.on_click(lambda _b: self.step(+1))
         self.slider.observe(self._on_slider, names="value")
-        self.widget = W.VBox(
-            [
-                W.HBox([self.play, self.prev_button, self.next_button, self.slider, self.label]),
-                self.marks,
-            ]
+        self._last_refresh = 0.0
+        row = W.HBox(
+            [self.play_button, self.loop, self.prev_button, self.next_button, self.slider,
+             self.label],
+            layout=W.Layout(width="100%", flex_flow="row nowrap", align_items="center"),
         )
+        self.widget = W.VBox([row, self.marks], layout=W.Layout(width="100%"))
         self.widget.add_class("fauna-timeline")
         project.observe(self._on_project_change)
         self.refresh()
 
+    # ------------------------------------------------------------------ playback
+    def _on_play_toggle(self, change) -> None:
+        if change["new"]:
+            start = self.project.view.frame
+            if start >= len(self.project.video) - 1 and not self.player.loop:
+                start = -1  # at the end: play from the start
+            self.play_button.icon = "pause"
+            self.session.set_playing(True)
+            self.player.play(start)
+        else:
+            self.player.pause()
+            self.play_button.icon = "play"
+
+    def _show_playing(self, frame: int) -> None:
+        with self.project.reporting_errors():
+            self.project.set_frame(frame)
+
+    def _on_player_stop(self, frame: int) -> None:
+        self.session.set_playing(False)
+        if self.play_button.value:
+            self.play_button.value = False
+        self.play_button.icon = "play"
+        self.refresh()
+
+    def toggle_play(self) -> None:
+        """Play, or pause when playing."""
+        self.play_button.value = not self.play_button.value
+
+    # ------------------------------------------------------------------ navigation
     def _on_slider(self, change) -> None:
+        if self.session.playing:
+            return
         if change["new"] != self.project.view.frame:
             with self.project.reporting_errors():
                 self.project.set_frame(change["new"])
 
     def step(self, delta: int) -> None:
         """Go ``delta`` frames forward (clipped to the clip)."""
-        f = min(max(self.project.view.frame + delta, 0), len(self.project.video) - 1)
         with self.project.reporting_errors():
-            self.project.set_frame(f)
+            self.session.step(delta)
 
     def _on_project_change(self, what: set[str]) -> None:
-        if what & {"frame", "keyframes", "anchors"}:
+        if what & {"frame", "keyframes", "anchors", "contours"}:
+            if self.session.playing:
+                now = time.perf_counter()
+                if now - self._last_refresh < PLAY_REFRESH_S:
+                    return
+                self._last_refresh = now
             self.refresh()
 
     def refresh(self) -> None:
@@ -117,7 +185,10 @@ class Timeline:
         if self.slider.value != f:
             self.slider.value = f
         t = f / p.video.fps
-        self.label.value = f"<code>{f} / {len(p.video) - 1} &nbsp; {t:.3f} s</code>"
-        self.marks.value = marks_svg(
-            len(p.video), p.keyframe_frames(), p.anchor_frames(), f, self.width
+        self.label.value = (
+            f"<code style='white-space:nowrap'>{f} / {len(p.video) - 1} &middot; {t:.2f} s</code>"
         )
+        if not self.session.playing:
+            self.marks.value = marks_svg(
+                len(p.video), p.keyframe_frames(), p.anchor_frames(), f, self.width
+            )

@@ -113,7 +113,13 @@ def test_run_tracking_from_the_panel(studio):
 def test_errors_appear_in_the_app(studio):
     studio.anchor_button.click()  # nothing selected
     assert studio.project.view.errors
-    assert "select a contour" in studio.errors.value
+    assert "Select a contour first" in studio.errors.value  # in the app's words
+    assert studio.session.messages[-1].kind == "error"
+    # the next success clears the error bar; the log keeps both
+    studio.project.new_contour([[60, 120], [100, 80]])
+    studio.anchor_button.click()
+    assert studio.errors.value == ""
+    assert "anchored contour1" in studio.log.value and "Select a contour first" in studio.log.value
 
 
 def test_layer_switch_and_zoom(studio):
@@ -168,3 +174,167 @@ def test_3d_view_follows_pose_and_camera_is_set_by_traits(studio):
     studio.angle_sliders[0].value = 20.0
     after = np.array(view._bone_attr.array)
     assert np.abs(after - before).max() > 0.05
+
+
+def _frontend_event(canvas, content):
+    """Deliver a front-end message the way ipycanvas 0.14 does (the top layer's handler)."""
+    canvas.widget._canvases[-1]._handle_frontend_event(None, content, [])
+
+
+def test_wheel_uses_ipycanvas_signature_and_zooms_only_when_active(studio):
+    c = studio.canvas
+    studio.mode.value = "pan"
+    # the pointer moves over the canvas, not clicked: the wheel is the page's
+    _frontend_event(c, {"event": "mouse_move", "x": 200.0, "y": 100.0})
+    _frontend_event(c, {"event": "mouse_wheel", "x": 0.0, "y": -100.0})
+    assert c.wheel_events == 1 and c.viewport.zoom == pytest.approx(1.0)
+    # after a click the wheel zooms about the pointer (the image point under it stays put)
+    _frontend_event(c, {"event": "mouse_down", "x": 200.0, "y": 100.0})
+    _frontend_event(c, {"event": "mouse_up", "x": 200.0, "y": 100.0})
+    under = c.viewport.to_image([200.0, 100.0])
+    _frontend_event(c, {"event": "mouse_wheel", "x": 0.0, "y": -100.0})
+    assert c.viewport.zoom == pytest.approx(1.25)
+    np.testing.assert_allclose(c.viewport.to_image([200.0, 100.0]), under, atol=1e-9)
+    _frontend_event(c, {"event": "mouse_wheel", "x": 0.0, "y": 100.0})
+    assert c.viewport.zoom == pytest.approx(1.0)
+    # the pointer leaves: the wheel no longer zooms
+    _frontend_event(c, {"event": "mouse_out", "x": 330.0, "y": 100.0})
+    _frontend_event(c, {"event": "mouse_wheel", "x": 0.0, "y": -100.0})
+    assert c.viewport.zoom == pytest.approx(1.0)
+    assert not studio.project.view.errors
+
+
+def test_grab_near_point_in_add_mode_drags_it_without_stray_point(studio):
+    p = studio.project
+    p.new_contour([[60, 120], [100, 80], [140, 120]])
+    assert p.view.mode == "add"
+    c = studio.canvas
+    _frontend_event(c, {"event": "mouse_down", "x": 103.0, "y": 82.0})  # 3.6 px from point 1
+    for k in range(1, 4):
+        _frontend_event(c, {"event": "mouse_move", "x": 103.0 + 5 * k, "y": 82.0})
+    _frontend_event(c, {"event": "mouse_up", "x": 118.0, "y": 82.0})
+    track = p.tracks["contour1"]
+    assert track.n_points == 3 and not p.view.draft
+    np.testing.assert_allclose(track.points[0, 1], [115, 80])
+    studio.undo_button.click()  # the whole drag is one undo step
+    np.testing.assert_allclose(track.points[0, 1], [100, 80])
+    # away from every point, add mode still adds
+    _frontend_event(c, {"event": "mouse_down", "x": 200.0, "y": 200.0})
+    assert track.n_points == 4
+
+
+def test_one_handed_shortcuts_and_help(studio, tmp_path):
+    p = studio.project
+    p.new_contour([[60, 120], [100, 80]], frame=2)
+    p.set_keyframe(7)
+    p.set_frame(0)
+    studio.on_key_down("f", False, False, False)  # next key frame
+    assert p.view.frame == 2
+    studio.on_key_down("f", False, False, False)
+    assert p.view.frame == 7
+    studio.on_key_down("F", True, False, False)  # previous key frame
+    assert p.view.frame == 2
+    studio.on_key_down("d", False, False, False)
+    assert p.view.frame == 3
+    studio.on_key_down("s", False, False, False)
+    assert p.view.frame == 2
+    # the contour exists only in frame 2: nothing between its frames needs attention
+    studio.on_key_down("g", False, False, False)
+    assert p.view.frame == 2 and "no other frame" in studio.log.value
+    studio.on_key_down("?", False, False, False)
+    assert studio.help.layout.display != "none" and "next key frame" in studio.help.value
+    studio.save_path.value = str(tmp_path / "p.fauna")
+    studio.on_key_down("w", False, False, False)
+    assert (tmp_path / "p.fauna").exists() and "saved the project" in studio.log.value
+
+
+def test_track_panel_follows_key_frames_and_presets(studio):
+    p = studio.project
+    ang = np.linspace(-0.6, 0.6, 7)
+    pts = np.c_[100 + 40 * np.cos(ang), 120 + 40 * np.sin(ang)]
+    p.new_contour(pts)
+    p.set_frame(9)
+    p.tracks["contour1"].set_frame(9, pts + [27, 0])  # a user frame at 9
+    p.set_frame(4)
+    assert (studio.track_from.value, studio.track_to.value) == (0, 9)
+    studio.track_preset.value = "leg"
+    assert studio.force_length.value == 1.0 and studio.force_length_mode.value == "absolute"
+    forces = studio.forces()
+    assert forces.length == 1.0 and forces.length_mode == "absolute"
+    studio.track_direction.value = "backward"
+    studio.track_from.value, studio.track_to.value = 5, 9
+    studio.run_tracking(background=False)
+    track = p.tracks["contour1"]
+    assert all(track.status[f] == FrameStatus.TRACKED for f in range(5, 9))
+    assert track.status[4] != FrameStatus.TRACKED
+    assert "backward" in studio.log.value and not studio.session.error
+    # from after to: an error in the app's words, no silent flip
+    studio.track_from.value, studio.track_to.value = 9, 5
+    studio.track_run.click()
+    studio.wait(30)
+    assert studio.track_direction.value == "backward" and "is after" in studio.errors.value
+
+
+def test_status_line_is_true_per_frame(studio):
+    p = studio.project
+    p.new_contour([[60, 120], [100, 80], [140, 120], [150, 130]])
+    assert "4 points here" in studio.status.value
+    p.set_frame(5)
+    assert "not in this frame" in studio.status.value and "4 points" not in studio.status.value
+    assert "0 in this frame" in studio.status.value
+
+
+def test_anchor_list_is_grouped_by_limb_and_side(studio):
+    groups = dict(studio.anchor_group.options)
+    assert "left fore limb" in groups.values() and "right hind limb" in groups.values()
+    studio.anchor_group.value = "left fore limb"
+    values = [v for _label, v in studio.anchor_candidates.options]
+    assert values and all(v.startswith("segment:LF_") for v in values)
+
+
+def test_layout_fits_the_output(studio):
+    w = studio.canvas.widget
+    assert w.layout.width == "100%" and w.layout.height == "auto"
+    assert studio.views.layout.flex_flow == "row wrap"
+    studio.view3d_place.value = "below"
+    assert studio.views.layout.flex_flow == "column"
+    studio.view3d_place.value = "hidden"
+    assert studio.view3d_box.layout.display == "none"
+    studio.view3d_place.value = "auto"
+    assert studio.view3d_box.layout.display is None
+
+
+def test_play_and_pause_from_the_timeline(studio):
+    import time
+
+    p = studio.project
+    tl = studio.timeline
+    tl.player.fps = 200.0
+    tl.play_button.value = True
+    assert studio.session.playing
+    deadline = time.monotonic() + 10
+    while p.view.frame < 4 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    tl.play_button.value = False
+    stopped = p.view.frame
+    time.sleep(0.1)
+    assert p.view.frame == stopped >= 4 and not studio.session.playing
+    assert tl.slider.value == stopped and tl.play_button.icon == "play"
+    # the 3D view waited while playing and caught up at the pause
+    world = p.world_transforms(stopped)
+    np.testing.assert_allclose(
+        np.array(studio.view3d._joint_attr.array), world[:, :3, 3].astype(np.float32), atol=1e-6
+    )
+
+
+def test_3d_view_defaults_readable(studio):
+    view = studio.view3d
+    assert any(m is not None and m.visible for m in view._volumes)
+    assert view.controls.rotateSpeed < 1.0
+    target = np.array(view.controls.target)
+    joints = studio.project.world_transforms()[:, :3, 3]
+    assert np.all(target >= joints.min(axis=0) - 1e-9)
+    assert np.all(target <= joints.max(axis=0) + 1e-9)
+    view.camera.position = [9.0, 9.0, 9.0]
+    studio.reset_3d.click()
+    assert list(view.camera.position) != [9.0, 9.0, 9.0]

@@ -1,0 +1,116 @@
+"""Playback at the video's frame rate, not bound to a Play widget's interval.
+
+A :class:`Player` steps a frame callback from a kernel thread at ``fps``
+frames per second (each frame is due at ``t0 + k / fps``; a late frame is not
+skipped, the next one is then due sooner), so the kernel's shell stays free
+for the pause click. :meth:`pause` stops it before the next frame and waits
+for the thread, so at most the frame being drawn still arrives.
+
+The player imports no widget library: the studio gives it the callbacks.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+__all__ = ["Player"]
+
+
+class Player:
+    """Steps frames at a fixed rate in a background thread.
+
+    Parameters
+    ----------
+    n_frames : int
+        Frames of the clip.
+    fps : float
+        Frames per second (> 0).
+    show : callable
+        ``show(frame)`` draws a frame (called from the player thread).
+    on_stop : callable, optional
+        ``on_stop(frame)`` after playback ends (at a pause or the clip's end).
+    loop : bool
+        Start again at frame 0 after the last frame.
+
+    Attributes
+    ----------
+    shown : int
+        Frames shown by the last run.
+    elapsed : float
+        Seconds of the last run.
+    """
+
+    def __init__(
+        self,
+        n_frames: int,
+        fps: float,
+        show: Callable[[int], None],
+        *,
+        on_stop: Callable[[int], None] | None = None,
+        loop: bool = False,
+    ):
+        if int(n_frames) < 1:
+            raise ValueError(f"n_frames must be >= 1, got {n_frames!r}")
+        if not (fps > 0):
+            raise ValueError(f"fps must be positive, got {fps!r}")
+        self.n_frames = int(n_frames)
+        self.fps = float(fps)
+        self.show = show
+        self.on_stop = on_stop
+        self.loop = bool(loop)
+        self.frame = 0
+        self.shown = 0
+        self.elapsed = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def playing(self) -> bool:
+        """The player thread is running."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def play(self, start: int) -> None:
+        """Play from frame ``start`` (the frame after it is the first one shown)."""
+        with self._lock:
+            if self.playing:
+                return
+            self._stop.clear()
+            self.frame = int(start)
+            self._thread = threading.Thread(target=self._run, name="fauna-player", daemon=True)
+            self._thread.start()
+
+    def pause(self, timeout: float = 2.0) -> int:
+        """Stop before the next frame; wait for the thread. Returns the last frame shown."""
+        self._stop.set()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
+        return self.frame
+
+    def _run(self) -> None:
+        period = 1.0 / self.fps
+        t0 = time.perf_counter()
+        k = 0
+        frame = self.frame
+        try:
+            while not self._stop.is_set():
+                nxt = frame + 1
+                if nxt >= self.n_frames:
+                    if not self.loop:
+                        break
+                    nxt = 0
+                due = t0 + (k + 1) * period
+                wait = due - time.perf_counter()
+                if wait > 0 and self._stop.wait(wait):
+                    break
+                self.show(nxt)
+                frame = self.frame = nxt
+                k += 1
+        finally:
+            self.shown = k
+            self.elapsed = time.perf_counter() - t0
+            if self.on_stop is not None:
+                self.on_stop(self.frame)

@@ -24,9 +24,12 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import OrderedDict
 
+import cv2
 import numpy as np
 from ipycanvas import MultiCanvas, hold_canvas
+from ipycanvas.canvas import COMMANDS
 
 from .session import StudioSession
 from .viewport import Viewport
@@ -36,6 +39,8 @@ __all__ = ["FrameCanvas", "STATUS_DASH"]
 HANDLE_RADIUS = 4.0
 PICK_RADIUS = 10.0  # canvas pixels within which a press grabs a point
 WHEEL_STEP = 1.25  # zoom factor per wheel notch
+JPEG_QUALITY = 80  # frames go to the page as JPEG (3-channel), as ipycanvas does
+JPEG_CACHE = 96  # encoded frames kept (a loop of a short clip replays from here)
 #: ipycanvas batches drawing through one module-level manager: one lock for all canvases
 _DRAW_LOCK = threading.RLock()
 #: line dash per frame status name of a contour (user frames solid)
@@ -79,8 +84,12 @@ class FrameCanvas:
         self.widget.layout.max_width = f"{cw}px"
         self.widget.layout.height = "auto"
         self._frame_buffer = np.empty((ch, cw, 3), np.uint8)
+        self._jpeg: OrderedDict = OrderedDict()  # (frame, layer, viewport) -> bytes
+        self._jpeg_lock = threading.Lock()
+        self.session.prepare_frame = self.encode_frame
         self.redraw_count = 0
         self.wheel_events = 0
+        self._layers_cleared = False
         self.widget.on_mouse_down(self.on_mouse_down)
         self.widget.on_mouse_move(self.on_mouse_move)
         self.widget.on_mouse_up(self.on_mouse_up)
@@ -88,7 +97,12 @@ class FrameCanvas:
         self.widget.on_mouse_wheel(self.on_mouse_wheel)
         self.widget.on_client_ready(self.redraw)
         project.observe(self._on_project_change)
+        self.session.observe(self._on_session_change)
         self.redraw()
+
+    def _on_session_change(self, what: set[str]) -> None:
+        if "play" in what and not self.session.playing:
+            self.redraw()  # back to the layers
 
     @property
     def _drag(self):  # kept for code that looked at the drag in progress
@@ -117,31 +131,95 @@ class FrameCanvas:
 
     # ------------------------------------------------------------------ drawing
     def _on_project_change(self, what: set[str]) -> None:
+        if "pipeline" in what:
+            with self._jpeg_lock:
+                self._jpeg.clear()
         if what & {"frame", "layer", "pipeline"}:
             self.redraw()
+        elif self.session.playing:
+            return  # the next frame draws them
         elif what & {"contours", "selection", "anchors", "motion", "skeleton", "camera", "draft"}:
             with _DRAW_LOCK, hold_canvas():
                 self.draw_overlay()
                 self.draw_interaction()
 
     def redraw(self, *_args) -> None:
-        """Redraw every layer (also called when a page connects)."""
+        """Redraw every layer (also called when a page connects).
+
+        While the studio plays, the frame and its overlay go on layer 0 alone
+        (layers 1 and 2 are cleared once): every layer drawn makes the page
+        composite all layers again, so one layer per frame is the cheapest
+        picture for the browser.
+        """
+        playing = self.session.playing
         with _DRAW_LOCK, hold_canvas():
-            self.draw_frame()
-            self.draw_overlay()
-            self.draw_interaction()
+            if playing:
+                if not self._layers_cleared:
+                    self.widget[1].clear()
+                    self.widget[2].clear()
+                    self._layers_cleared = True
+                self.draw_frame()
+                self.draw_overlay(self.widget[0])
+            else:
+                self._layers_cleared = False
+                self.draw_frame()
+                self.draw_overlay()
+                self.draw_interaction()
         self.redraw_count += 1
 
-    def draw_frame(self) -> None:
-        """Draw the current frame (original or preprocessed) on layer 0."""
-        image = self.project.display_image()
-        view = self._viewport.render(image, out=self._frame_buffer)
-        self.widget[0].put_image_data(view, 0, 0)
+    def _jpeg_key(self, frame: int):
+        vp = self._viewport
+        return (int(frame), self.project.view.layer, vp.zoom, vp.x0, vp.y0, vp.canvas_size)
 
-    def draw_overlay(self) -> None:
-        """Draw contours, anchors and the projected skeleton on layer 1."""
-        layer = self.widget[1]
-        layer.clear()
+    def encode_frame(self, frame: int | None = None) -> bytes:
+        """The frame as shown (layer, zoom and pan) encoded as JPEG, cached.
+
+        The player calls this for the next frame while it waits for that
+        frame's time, so showing it costs only the send.
+        """
+        f = self.project.view.frame if frame is None else int(frame)
+        key = self._jpeg_key(f)
+        with self._jpeg_lock:
+            data = self._jpeg.get(key)
+            if data is not None:
+                self._jpeg.move_to_end(key)
+                return data
+        image = self.project.display_image(f)
+        cw, ch = self._viewport.canvas_size
+        view = self._viewport.render(image, out=np.empty((ch, cw, 3), np.uint8))
+        ok, buf = cv2.imencode(
+            ".jpg", cv2.cvtColor(view, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
+        )
+        if not ok:  # pragma: no cover - OpenCV always encodes uint8 RGB
+            raise RuntimeError("JPEG encoding of the frame failed")
+        data = buf.tobytes()
+        with self._jpeg_lock:
+            self._jpeg[key] = data
+            while len(self._jpeg) > JPEG_CACHE:
+                self._jpeg.popitem(last=False)
+        return data
+
+    def draw_frame(self) -> None:
+        """Draw the current frame (original or preprocessed) on layer 0.
+
+        The frame goes as a JPEG made by OpenCV (a third of PIL's time, what
+        ``put_image_data`` would use) through the same ipycanvas command.
+        """
+        layer = self.widget[0]
+        manager = getattr(layer, "_canvas_manager", None)
+        if manager is None:  # pragma: no cover - another ipycanvas version
+            image = self.project.display_image()
+            layer.put_image_data(self._viewport.render(image, out=self._frame_buffer), 0, 0)
+            return
+        manager.send_draw_command(
+            layer, COMMANDS["putImageData"], [0, 0], [self.encode_frame()]
+        )
+
+    def draw_overlay(self, layer=None) -> None:
+        """Draw contours, anchors and the projected skeleton on layer 1 (or on ``layer``)."""
+        if layer is None:
+            layer = self.widget[1]
+            layer.clear()
         vp = self._viewport
         frame = self.project.view.frame
         skel = self.project.projected_skeleton(frame)

@@ -3,8 +3,12 @@
 A :class:`Player` steps a frame callback from a kernel thread at ``fps``
 frames per second (each frame is due at ``t0 + k / fps``; a late frame is not
 skipped, the next one is then due sooner), so the kernel's shell stays free
-for the pause click. :meth:`pause` stops it before the next frame and waits
-for the thread, so at most the frame being drawn still arrives.
+for the pause click. The next frame is prepared (decoded and JPEG-encoded)
+while the player waits for its time. With a ``lag`` callback (frames sent but
+not yet acknowledged by the browser), at most ``max_in_flight`` frames are on
+their way, so a slow page never builds a backlog and a pause stops the
+picture within a frame. :meth:`pause` stops it before the next frame and waits
+for the thread.
 
 The player imports no widget library: the studio gives it the callbacks.
 """
@@ -33,6 +37,13 @@ class Player:
         ``on_stop(frame)`` after playback ends (at a pause or the clip's end).
     loop : bool
         Start again at frame 0 after the last frame.
+    prepare : callable, optional
+        ``prepare(frame)`` is called for the next frame before waiting for its
+        time (to encode it ahead); ``show`` follows at the frame's time.
+    lag : callable, optional
+        ``lag()`` -> frames shown but not yet acknowledged by the page.
+    max_in_flight : int
+        Wait (up to ``stall_s``) while ``lag()`` exceeds this.
 
     Attributes
     ----------
@@ -50,6 +61,10 @@ class Player:
         *,
         on_stop: Callable[[int], None] | None = None,
         loop: bool = False,
+        prepare: Callable[[int], None] | None = None,
+        lag: Callable[[], int] | None = None,
+        max_in_flight: int = 1,
+        stall_s: float = 0.5,
     ):
         if int(n_frames) < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames!r}")
@@ -60,7 +75,12 @@ class Player:
         self.show = show
         self.on_stop = on_stop
         self.loop = bool(loop)
+        self.prepare = prepare
+        self.lag = lag
+        self.max_in_flight = int(max_in_flight)
+        self.stall_s = float(stall_s)
         self.frame = 0
+        self.waited = 0.0  # seconds the last run waited for the page
         self.shown = 0
         self.elapsed = 0.0
         self._stop = threading.Event()
@@ -95,6 +115,8 @@ class Player:
         t0 = time.perf_counter()
         k = 0
         frame = self.frame
+        self.waited = 0.0
+        lag = self.lag
         try:
             while not self._stop.is_set():
                 nxt = frame + 1
@@ -102,9 +124,24 @@ class Player:
                     if not self.loop:
                         break
                     nxt = 0
+                if self.prepare is not None:
+                    self.prepare(nxt)
+                if lag is not None:
+                    t_wait = time.perf_counter()
+                    while lag() > self.max_in_flight and not self._stop.is_set():
+                        if time.perf_counter() - t_wait > self.stall_s:
+                            lag = None  # the page stopped answering: play on without it
+                            break
+                        time.sleep(0.002)
+                    waited = time.perf_counter() - t_wait
+                    self.waited += waited
+                    if waited > period:  # the page was slow: keep time from here on
+                        t0 += waited - period
                 due = t0 + (k + 1) * period
                 wait = due - time.perf_counter()
                 if wait > 0 and self._stop.wait(wait):
+                    break
+                if self._stop.is_set():
                     break
                 self.show(nxt)
                 frame = self.frame = nxt

@@ -224,6 +224,8 @@ class StudioSession:
         self.drag: dict | None = None
         self.show_help = False
         self.running = 0  # depth of run() calls (their errors are logged by run itself)
+        #: ``prepare_frame(frame)`` encodes a frame ahead of its time (set by the frame canvas)
+        self.prepare_frame: Callable[[int], None] | None = None
         self._observers: list[Callable[[set[str]], None]] = []
 
     # ------------------------------------------------------------------ events

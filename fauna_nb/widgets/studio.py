@@ -107,7 +107,7 @@ class Studio:
     def _build_views(self, canvas_width: int) -> None:
         self.canvas_box = W.Box(
             [self.canvas.widget],
-            layout=W.Layout(flex="1 1 480px", min_width="240px", max_width=f"{canvas_width}px"),
+            layout=W.Layout(flex="1 1 640px", min_width="240px", max_width=f"{canvas_width}px"),
         )
         self.canvas_box.add_class("fauna-canvas-box")
         children = [self.canvas_box]

@@ -17,6 +17,11 @@ from .session import StudioSession
 
 #: seconds between slider/label updates while playing
 PLAY_REFRESH_S = 0.25
+#: the page acknowledges every ACK_EVERY-th frame (an acknowledgement is a comm round
+#: trip, which costs the page as much as a frame); playback waits when more than
+#: MAX_IN_FLIGHT frames are unacknowledged
+ACK_EVERY = 6
+MAX_IN_FLIGHT = 9
 
 __all__ = ["Timeline", "marks_svg"]
 
@@ -94,11 +99,23 @@ class Timeline:
             tooltip=f"play / pause at the video's {fps:.3g} frames/s (space)",
             layout=W.Layout(width="40px"),
         )
+        self.play_button.add_class("fauna-play")
         self.play = self.play_button  # the old name of the play control
         self.loop = W.ToggleButton(
             value=False, icon="repeat", tooltip="loop playback", layout=W.Layout(width="40px")
         )
-        self.player = Player(n, fps, self._show_playing, on_stop=self._on_player_stop)
+        # flow control: the kernel sets _sent after each frame; a jslink copies it into _ack
+        # in the page, which sends it back, so the player knows what the page has received
+        self._sent = W.IntText(value=0)
+        self._ack = W.IntText(value=0)
+        self._link = W.jslink((self._sent, "value"), (self._ack, "value"))
+        self._seq = 0
+        self._ack_seq: int | None = None
+        self._ack.observe(self._on_ack, names="value")
+        self.player = Player(
+            n, fps, self._show_playing, on_stop=self._on_player_stop,
+            prepare=self._prepare, lag=self._lag, max_in_flight=MAX_IN_FLIGHT,
+        )
         self.play_button.observe(self._on_play_toggle, names="value")
         self.loop.observe(lambda c: setattr(self.player, "loop", bool(c["new"])), names="value")
         self.prev_button = W.Button(
@@ -141,9 +158,25 @@ class Timeline:
             self.player.pause()
             self.play_button.icon = "play"
 
+    def _on_ack(self, change) -> None:
+        self._ack_seq = int(change["new"])
+
+    def _lag(self) -> int:
+        """Frames sent but not yet acknowledged by a page (0 when no page answers)."""
+        return 0 if self._ack_seq is None else self._seq - self._ack_seq
+
+    def _prepare(self, frame: int) -> None:
+        encode = self.session.prepare_frame
+        if encode is not None:
+            with self.project.reporting_errors():
+                encode(frame)
+
     def _show_playing(self, frame: int) -> None:
         with self.project.reporting_errors():
             self.project.set_frame(frame)
+        self._seq += 1
+        if self._seq % ACK_EVERY == 0:
+            self._sent.value = self._seq
 
     def _on_player_stop(self, frame: int) -> None:
         self.session.set_playing(False)

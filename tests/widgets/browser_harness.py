@@ -174,8 +174,11 @@ def jupyter_server(kind: str, root: Path, notebook: str | None = None, timeout: 
 
 
 @contextlib.contextmanager
-def chromium_page(width: int = 1400, height: int = 1000):
-    """A fresh headless Chromium page (playwright), closed at the end."""
+def chromium_page(width: int = 1400, height: int = 1000, init_script: str | None = None):
+    """A fresh headless Chromium page (playwright), closed at the end.
+
+    ``init_script`` runs in every document before its own scripts (e.g.
+    :data:`FRAME_COUNTER_JS`)."""
     from playwright.sync_api import sync_playwright
 
     user_dir = tempfile.mkdtemp(prefix="fauna-nb-chromium-")
@@ -187,6 +190,8 @@ def chromium_page(width: int = 1400, height: int = 1000):
             args=CHROMIUM_ARGS,
             viewport={"width": width, "height": height},
         )
+        if init_script:
+            context.add_init_script(init_script)
         page = context.pages[0] if context.pages else context.new_page()
         messages: list[str] = []
         page.on("console", lambda m: messages.append(f"{m.type}: {m.text}"))
@@ -216,3 +221,200 @@ def widget_errors(page) -> list[str]:
     """Widget error messages shown anywhere on the page."""
     text = page.inner_text("body")
     return [e for e in WIDGET_ERRORS if e in text]
+
+
+# ---------------------------------------------------------------------- studio test notebook
+STUDIO_SENTINEL = "STUDIO READY"
+#: counts the frames that reach the page: every JPEG frame ipycanvas decodes is drawn
+#: with drawImage(HTMLImageElement); the time of each draw is kept in window.__faunaFrames
+FRAME_COUNTER_JS = """
+(() => {
+  window.__faunaFrames = [];
+  const orig = CanvasRenderingContext2D.prototype.drawImage;
+  CanvasRenderingContext2D.prototype.drawImage = function (img, ...rest) {
+    if (img instanceof HTMLImageElement && img.naturalWidth >= 320) {
+      window.__faunaFrames.push(performance.now());
+    }
+    return orig.call(this, img, ...rest);
+  };
+})();
+"""
+
+_STUDIO_CELLS = [
+    "import json, threading, time\n"
+    "import numpy as np\n"
+    "import ipywidgets as W\n"
+    "import fauna_nb\n"
+    "from fauna_nb.demo import build_skeleton, load_annotations\n"
+    "ann = load_annotations()\n"
+    "project = fauna_nb.Project(fauna_nb.data.race_horse(), name='browser')\n"
+    "for name, c in ann['contours'].items():\n"
+    "    project.new_contour(np.asarray(c['points']), name=name, frame=0)\n"
+    "project.select(None)\n"
+    "studio = fauna_nb.Studio(project STUDIO_ARGS)",
+    # a probe: the Python side's state, read by the test in the page
+    "probe = W.HTML()\n"
+    "probe.add_class('fauna-probe')\n"
+    "def _state():\n"
+    "    c = studio.canvas\n"
+    "    f = project.view.frame\n"
+    "    return json.dumps({'zoom': c.viewport.zoom, 'wheel': c.wheel_events,\n"
+    "        'errors': list(project.view.errors), 'frame': f, 'draft': len(project.view.draft),\n"
+    "        'npts': {n: t.n_points for n, t in project.tracks.items()},\n"
+    "        'p0': {n: [float(v) for v in t.points[f, 0]] for n, t in project.tracks.items()}})\n"
+    "def _probe():\n"
+    "    while True:\n"
+    "        probe.value = '<pre>' + _state() + '</pre>'\n"
+    "        time.sleep(0.15)\n"
+    "threading.Thread(target=_probe, daemon=True).start()\n"
+    "probe",
+    "LEGACY_PLAY",
+    "studio",
+    "from IPython.display import HTML\n"
+    "HTML(\"<div class='fauna-spacer' style='height:1600px'>below the studio</div>\")",
+    f"print({STUDIO_SENTINEL!r})",
+]
+
+_LEGACY_PLAY = (
+    "# the studio's former player: a Play widget (41 ms interval) linked to the slider\n"
+    "legacy = W.Play(min=0, max=len(project.video) - 1, interval=41)\n"
+    "legacy.add_class('fauna-legacy-play')\n"
+    "W.jslink((legacy, 'value'), (studio.timeline.slider, 'value'))\n"
+    "legacy"
+)
+
+
+def write_studio_notebook(path: Path, *, legacy_play: bool = False, studio_args: str = "") -> Path:
+    """Write the studio test notebook (the race-horse clip with six contours) to ``path``.
+
+    ``studio_args`` are extra keyword arguments of ``Studio`` (source text).
+    """
+    import nbformat
+
+    cells = []
+    for src in _STUDIO_CELLS:
+        src = src.replace(" STUDIO_ARGS", f", {studio_args}" if studio_args else "")
+        if src == "LEGACY_PLAY":
+            if not legacy_play:
+                continue
+            src = _LEGACY_PLAY
+        cells.append(nbformat.v4.new_code_cell(src))
+    nb = nbformat.v4.new_notebook(cells=cells)
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, str(path))
+    return path
+
+
+def probe_state(page) -> dict:
+    """The Python side's state as the probe widget last showed it."""
+    import json
+
+    text = page.locator(".fauna-probe").last.inner_text()
+    return json.loads(text)
+
+
+def wait_probe(page, predicate, timeout: float = 15.0) -> dict:
+    """Poll the probe until ``predicate(state)`` holds; returns the state (raises on timeout)."""
+    deadline = time.monotonic() + timeout
+    state = {}
+    while time.monotonic() < deadline:
+        try:
+            state = probe_state(page)
+        except Exception:  # noqa: BLE001 - not rendered yet
+            state = {}
+        if state and predicate(state):
+            return state
+        page.wait_for_timeout(100)
+    raise AssertionError(f"the Python side did not reach the expected state: {state}")
+
+
+def open_and_run(page, server, notebook: str, sentinel: str = STUDIO_SENTINEL) -> None:
+    """Open a notebook in the server's front end, run it all (Lab, Notebook 7) and
+    wait for the sentinel text in an output area (Voila runs it on load)."""
+    import re
+
+    if server.kind == "voila":
+        page.goto(server.url(notebook), timeout=300_000)
+        where = "body"
+    else:
+        page.goto(server.url(notebook), timeout=60_000)
+        page.wait_for_selector(".jp-Notebook", timeout=60_000)
+        page.wait_for_function(
+            "() => /Idle/.test(document.querySelector('#jp-main-statusbar')?.textContent || '')"
+            " || (!document.querySelector('#jp-main-statusbar') && document.querySelector("
+            '\'.jp-Notebook-ExecutionIndicator[data-status="idle"], '
+            '.jp-NotebookKernelStatus-idle, [data-status="idle"]\'))',
+            timeout=90_000,
+        )
+        page.wait_for_timeout(1500)
+        page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click()
+        item = page.locator(".lm-Menu-item:visible", has_text=re.compile(r"Run All Cells"))
+        item.first.wait_for(timeout=10_000)
+        item.first.click()
+        where = ".jp-OutputArea-output"
+    page.wait_for_function(
+        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
+        arg=[where, sentinel],
+        timeout=300_000,
+    )
+
+
+def horizontal_overflow(page, selector: str = ".fauna-studio") -> list[str]:
+    """Ancestors of the element (and the page) that scroll sideways, as descriptions."""
+    return page.evaluate(
+        """(sel) => {
+          const out = [];
+          const el = [...document.querySelectorAll(sel)].pop();
+          for (let e = el; e; e = e.parentElement) {
+            const cs = getComputedStyle(e);
+            if (['auto', 'scroll'].includes(cs.overflowX) && e.scrollWidth > e.clientWidth + 2)
+              out.push(`${e.tagName}.${e.className} ${e.scrollWidth}>${e.clientWidth}`);
+          }
+          const d = document.scrollingElement;
+          if (d.scrollWidth > d.clientWidth + 2)
+            out.push(`document ${d.scrollWidth}>${d.clientWidth}`);
+          return out;
+        }""",
+        selector,
+    )
+
+
+def box_in_viewport(page, locator) -> tuple[bool, dict]:
+    """Whether the element's box lies wholly inside the window, and the box."""
+    box = locator.bounding_box()
+    vw, vh = page.evaluate("() => [innerWidth, innerHeight]")
+    ok = (box is not None and box["x"] >= 0 and box["y"] >= 0
+          and box["x"] + box["width"] <= vw + 0.5 and box["y"] + box["height"] <= vh + 0.5)
+    return ok, {**(box or {}), "window": [vw, vh]}
+
+
+def count_frames(page, since: float, until: float | None = None) -> int:
+    """Frames drawn on the page between two ``performance.now()`` times (ms)."""
+    return page.evaluate(
+        "([a, b]) => window.__faunaFrames.filter(t => t >= a && (b === null || t < b)).length",
+        [since, until],
+    )
+
+
+def measure_playback(page, play_selector: str, pause_selector: str | None = None,
+                     warmup_s: float = 1.0, window_s: float = 4.0) -> dict:
+    """Click play, count the frames drawn over ``window_s`` after ``warmup_s``, click pause
+    and count the frames drawn after the click.
+
+    Returns ``{"fps", "frames", "after_pause"}`` (counted in the browser).
+    """
+    page.locator(play_selector).last.scroll_into_view_if_needed()
+    page.evaluate("(sel) => [...document.querySelectorAll(sel)].pop().click()", play_selector)
+    page.wait_for_timeout(int(warmup_s * 1000))
+    t0 = page.evaluate("() => performance.now()")
+    page.wait_for_timeout(int(window_s * 1000))
+    t1 = page.evaluate("() => performance.now()")
+    n = count_frames(page, t0, t1)
+    sel = pause_selector or play_selector
+    t_pause = page.evaluate(
+        "(sel) => { const t = performance.now(); "
+        "[...document.querySelectorAll(sel)].pop().click(); return t; }", sel)
+    page.wait_for_timeout(1500)
+    after = count_frames(page, t_pause)
+    return {"fps": 1000.0 * n / (t1 - t0), "frames": n, "after_pause": after}

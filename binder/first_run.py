@@ -1,0 +1,116 @@
+"""Time the quickstart's first Run All in a freshly built Binder-like environment.
+
+Builds what repo2docker builds from this folder, without Docker: a new virtual
+environment with ``pip install -r binder/requirements.txt`` (before the
+repository is there), then the repository (``git archive HEAD``) and
+``binder/postBuild``. Then, as a session started by ``binder/start`` would
+(``NUMBA_CPU_NAME=generic``), it executes ``notebooks/01_quickstart.ipynb``
+with nbclient in a new kernel and times it:
+
+* ``warm``: right after postBuild (what a Binder user gets);
+* ``cold``: the same environment with fauna_nb's numba caches deleted (the
+  former Binder, which compiled at run time) -- the baseline, same run.
+
+Run: ``python binder/first_run.py [--keep DIR]`` (takes several minutes: it
+installs ~115 packages, from pip's cache when it has them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+TIMER = r"""
+import sys, time
+import nbformat
+from nbclient import NotebookClient
+nb = nbformat.read(sys.argv[1], as_version=4)
+client = NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": sys.argv[2]}})
+t0 = time.perf_counter()
+with client.setup_kernel():
+    t1 = time.perf_counter()
+    for i, cell in enumerate(nb.cells):
+        client.execute_cell(cell, i)
+    t2 = time.perf_counter()
+print(f"{t1 - t0:.2f} {t2 - t1:.2f}")
+"""
+
+
+def run(cmd, **kw):
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    return subprocess.run(cmd, check=True, **kw)
+
+
+def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float]:
+    out = subprocess.run(
+        [str(py), "-c", TIMER, str(repo / "notebooks" / "01_quickstart.ipynb"),
+         str(repo / "notebooks")],
+        check=True, capture_output=True, text=True, env=env, cwd=repo,
+    )
+    start, execute = (float(v) for v in out.stdout.split()[-2:])
+    return start, execute
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--keep", help="build in this folder and keep it")
+    ap.add_argument("--python", default=shutil.which("python3.11") or sys.executable)
+    args = ap.parse_args()
+    root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="fauna-binder-"))
+    if root.exists():
+        shutil.rmtree(root)
+    root.mkdir(parents=True)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    venv = root / "env"
+    t0 = time.perf_counter()
+    run([args.python, "-m", "venv", str(venv)], env=env)
+    bindir = venv / "bin"
+    env["PATH"] = f"{bindir}{os.pathsep}{env['PATH']}"
+    env["VIRTUAL_ENV"] = str(venv)
+    run([str(bindir / "pip"), "install", "-q", "-r", str(REPO / "binder" / "requirements.txt")],
+        env=env, cwd=root)
+    t_req = time.perf_counter() - t0
+    repo = root / "repo"
+    repo.mkdir()
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", "HEAD"], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(repo)], input=archive, check=True)
+    t1 = time.perf_counter()
+    run(["bash", "binder/postBuild"], env=env, cwd=repo)
+    t_post = time.perf_counter() - t1
+    session = dict(env, NUMBA_CPU_NAME="generic")  # what binder/start exports
+    py = bindir / "python"
+    warm = time_notebook(py, repo, session)
+    warm2 = time_notebook(py, repo, session)
+    site = subprocess.run([str(py), "-c", "import fauna_nb, os; print(os.path.dirname("
+                           "fauna_nb.__file__))"], check=True, capture_output=True, text=True,
+                          env=session, cwd=root).stdout.strip()
+    removed = 0
+    for p in Path(site).rglob("*.nb[ic]"):
+        p.unlink()
+        removed += 1
+    cold = time_notebook(py, repo, session)
+    print()
+    print(f"Binder-like build: requirements {t_req:.0f} s, postBuild {t_post:.0f} s "
+          f"(fauna_nb installed in {site})")
+    print(f"{'quickstart Run All':44s} {'kernel start':>12s} {'Run All':>9s}")
+    print(f"{'warm: first run after postBuild':44s} {warm[0]:11.1f}s {warm[1]:8.1f}s")
+    print(f"{'warm: second run':44s} {warm2[0]:11.1f}s {warm2[1]:8.1f}s")
+    print(f"{'cold baseline: numba caches deleted':44s} {cold[0]:11.1f}s {cold[1]:8.1f}s"
+          f"   ({removed} cache files deleted)")
+    print(f"target: first Run All <= 10 s -> {'met' if warm[1] <= 10 else 'NOT met'}")
+    if not args.keep:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -8,19 +8,30 @@ same run is a naive redraw of the same content: an unbatched canvas, one
 drawing call per point and per edge, and the frame converted to RGBA. Target:
 <= 30 ms per frame change.
 
-Run: ``python benchmarks/bench_widgets.py``
+Playback: where a played frame's time goes in the kernel (the former
+per-tick path, every observer redrawing, against the player's encode-ahead,
+one-layer path), and with ``--browser`` the frames per second counted in
+headless Chromium in JupyterLab and Voila, for the player and for a Play
+widget stepping the slider (the former studio's player, baseline), plus the
+frames drawn after the pause click.
+
+Run: ``python benchmarks/bench_widgets.py [--browser]``
 """
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 
+import cv2
 import numpy as np
 from _common import print_table, single_threaded_blas
 from ipycanvas import Canvas
 
 import fauna_nb
-from fauna_nb.widgets import FrameCanvas
+from fauna_nb.demo import load_annotations
+from fauna_nb.widgets import FrameCanvas, Studio
 
 N_CONTOURS, N_POINTS, N_STEPS = 10, 50, 40
 
@@ -86,5 +97,120 @@ def main() -> None:
     assert fc.redraw_count >= len(t_fast)
 
 
+# ---------------------------------------------------------------------- playback
+def playback_kernel_side(n: int = 60) -> None:
+    """Where a played frame's time goes in the kernel (race horse, 960x540, six contours).
+
+    ``stepping`` is the former studio's path per Play-widget tick: every observer
+    (canvas layers, 3D view, timeline, status) runs; ``playing`` is the player's
+    path: the JPEG is made ahead (``encode_frame``), then one layer is drawn and
+    the other views wait.
+    """
+    from ipycanvas.utils import binary_image
+
+    project = fauna_nb.Project(fauna_nb.data.race_horse(), name="bench")
+    ann = load_annotations()
+    for name, c in ann["contours"].items():
+        project.new_contour(np.asarray(c["points"]), name=name, frame=0)
+    studio = Studio(project)
+    frames = list(range(1, n + 1))
+    for f in frames:
+        project.video[f]  # decoded once: both paths read from the cache
+    img = project.video[1]
+    t_pil = _median_ms(lambda: binary_image(img), 20)
+    t_cv = _median_ms(lambda: cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR),
+                                           [cv2.IMWRITE_JPEG_QUALITY, 80]), 20)
+    t_step = []
+    for f in frames:
+        t0 = time.perf_counter()
+        project.set_frame(f)
+        t_step.append(time.perf_counter() - t0)
+    project.set_frame(0)
+    studio.session.playing = True
+    t_enc, t_show = [], []
+    for f in frames:
+        studio.canvas._jpeg.clear()
+        t0 = time.perf_counter()
+        studio.canvas.encode_frame(f)
+        t1 = time.perf_counter()
+        project.set_frame(f)
+        t_show.append(time.perf_counter() - t1)
+        t_enc.append(t1 - t0)
+    studio.session.playing = False
+    step, enc, show = (np.median(t) * 1e3 for t in (t_step, t_enc, t_show))
+    print_table(
+        f"Playback, kernel side: 960x540 race horse, 6 contours, median of {n} frames",
+        ["path", "per frame", "max frames/s (kernel)"],
+        [
+            ["stepping: every observer redraws (former studio, baseline)", f"{step:.1f} ms",
+             f"{1e3 / step:.0f}"],
+            ["playing: encode ahead (JPEG, OpenCV)", f"{enc:.1f} ms", ""],
+            ["playing: show (one layer, others wait)", f"{show:.1f} ms",
+             f"{1e3 / (enc + show):.0f}"],
+            ["JPEG 960x540 by PIL (ipycanvas put_image_data)", f"{t_pil:.1f} ms", ""],
+            ["JPEG 960x540 by OpenCV (the studio)", f"{t_cv:.1f} ms", ""],
+        ],
+    )
+
+
+def _median_ms(fn, n: int) -> float:
+    t = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        t.append(time.perf_counter() - t0)
+    return float(np.median(t) * 1e3)
+
+
+def playback_in_browser(kinds=("lab", "voila"), size=(1400, 1000)) -> None:
+    """Frames per second counted in headless Chromium while playing, and frames drawn
+    after the pause click, for the player and for the former Play-widget stepping
+    (baseline, same page, same run)."""
+    import tempfile
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "widgets"))
+    import browser_harness as bh
+
+    why = bh.browser_available()
+    if why:
+        print(f"browser playback skipped: {why}")
+        return
+    rows = []
+    for kind in kinds:
+        root = Path(tempfile.mkdtemp(prefix="fauna-bench-"))
+        bh.write_studio_notebook(root / "studio.ipynb", legacy_play=True)
+        with (
+            bh.jupyter_server(kind, root, notebook="studio.ipynb", timeout=90) as server,
+            bh.chromium_page(*size, init_script=bh.FRAME_COUNTER_JS) as page,
+        ):
+            bh.open_and_run(page, server, "studio.ipynb")
+            page.locator(".fauna-studio").last.scroll_into_view_if_needed()
+            page.wait_for_timeout(2000)
+            for label, play, pause in (
+                ("Play widget stepping the slider (baseline)",
+                 ".fauna-legacy-play button:nth-child(1)",
+                 ".fauna-legacy-play button:nth-child(2)"),
+                ("studio player", ".fauna-play", None),
+            ):
+                bh.wait_probe(page, lambda s: True)
+                page.wait_for_timeout(1500)
+                r = bh.measure_playback(page, play, pause)
+                rows.append([kind, label, f"{r['fps']:.1f}", str(r["frames"]),
+                             str(r["after_pause"])])
+                page.wait_for_timeout(1000)
+    load = os.getloadavg()[0]
+    print_table(
+        f"Playback in the browser (headless Chromium {size[0]}x{size[1]}, 24 fps clip, "
+        f"counted on the page; load average {load:.1f} on {os.cpu_count()} cores)",
+        ["front end", "player", "frames/s", "frames in 4 s", "frames after pause"],
+        rows,
+    )
+
+
 if __name__ == "__main__":
     main()
+    with single_threaded_blas():
+        playback_kernel_side()
+    if "--browser" in sys.argv:
+        playback_in_browser()

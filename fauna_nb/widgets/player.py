@@ -116,7 +116,6 @@ class Player:
         k = 0
         frame = self.frame
         self.waited = 0.0
-        lag = self.lag
         try:
             while not self._stop.is_set():
                 nxt = frame + 1
@@ -126,11 +125,11 @@ class Player:
                     nxt = 0
                 if self.prepare is not None:
                     self.prepare(nxt)
-                if lag is not None:
+                if self.lag is not None:
                     t_wait = time.perf_counter()
-                    while lag() > self.max_in_flight and not self._stop.is_set():
+                    # a page that stopped answering gets one frame per stall_s
+                    while self.lag() > self.max_in_flight and not self._stop.is_set():
                         if time.perf_counter() - t_wait > self.stall_s:
-                            lag = None  # the page stopped answering: play on without it
                             break
                         time.sleep(0.002)
                     waited = time.perf_counter() - t_wait

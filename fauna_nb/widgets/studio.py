@@ -24,7 +24,7 @@ from ..project import LAYERS, MODES
 from .frame_canvas import FrameCanvas
 from .session import FORCE_PRESETS, StudioSession, key_span, segment_group, track_between_keys
 from .skeleton_view import SkeletonView
-from .timeline import PLAY_REFRESH_S, Timeline
+from .timeline import Timeline
 
 __all__ = ["Studio"]
 
@@ -67,7 +67,6 @@ class Studio:
         self._syncing = False
         self._worker: threading.Thread | None = None
         self._n_errors = len(project.view.errors)
-        self._last_refresh = 0.0
         self.errors = W.HTML(layout=W.Layout(min_height="1.5em"))
         self.errors.add_class("fauna-errors")
         self.status = W.HTML(layout=W.Layout(width="100%"))
@@ -157,14 +156,14 @@ class Studio:
                 "click a point to delete it (x)",
                 "drag to pan the view (p)",
             ],
-            style={"button_width": "58px"},
+            style={"button_width": "74px"},
         )
         self.mode.observe(lambda c: self._call(p.set_mode, c["new"]), names="value")
         self.layer = W.ToggleButtons(
             options=list(LAYERS),
             value=p.view.layer,
             tooltips=["the video frame", "the preprocessed (edge) image the contours follow"],
-            style={"button_width": "76px"},
+            style={"button_width": "92px"},
         )
         self.layer.observe(lambda c: self._call(p.set_layer, c["new"]), names="value")
         self.contour = W.Dropdown(
@@ -200,7 +199,8 @@ class Studio:
         self.zoom_out.on_click(lambda _b: self._call(self.canvas.zoom, 1 / 1.5))
         self.zoom_reset.on_click(lambda _b: self._call(self.canvas.reset_view))
         self.help_button = W.ToggleButton(
-            icon="keyboard-o", tooltip="keyboard shortcuts (? or h)", layout=small
+            icon="keyboard-o", tooltip="keyboard shortcuts (? or h)",
+            layout=W.Layout(width="48px"),
         )
         self.help_button.observe(lambda c: self._show_help(c["new"]), names="value")
         self.view3d_place = W.Dropdown(
@@ -710,10 +710,7 @@ class Studio:
             "draft",
         }:
             if self.session.playing:
-                now = time.perf_counter()
-                if now - self._last_refresh < PLAY_REFRESH_S:
-                    return
-                self._last_refresh = now
+                return  # refreshed when playback stops
             self.refresh()
 
     def _show_messages(self) -> None:

@@ -15,8 +15,9 @@ import ipywidgets as W
 from .player import Player
 from .session import StudioSession
 
-#: seconds between slider/label updates while playing
-PLAY_REFRESH_S = 0.25
+#: seconds between slider/label updates while playing (each update costs the page a
+#: layout; the status line and marks wait for the pause)
+PLAY_REFRESH_S = 0.5
 #: the page acknowledges every ACK_EVERY-th frame (an acknowledgement is a comm round
 #: trip, which costs the page as much as a frame); playback waits when more than
 #: MAX_IN_FLIGHT frames are unacknowledged

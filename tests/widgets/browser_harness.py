@@ -258,14 +258,14 @@ _STUDIO_CELLS = [
     "def _state():\n"
     "    c = studio.canvas\n"
     "    f = project.view.frame\n"
-    "    return json.dumps({'zoom': c.viewport.zoom, 'wheel': c.wheel_events,\n"
+    "    return json.dumps({'zoom': c.viewport.zoom, 'wheel': getattr(c, 'wheel_events', -1),\n"
     "        'errors': list(project.view.errors), 'frame': f, 'draft': len(project.view.draft),\n"
     "        'npts': {n: t.n_points for n, t in project.tracks.items()},\n"
     "        'p0': {n: [float(v) for v in t.points[f, 0]] for n, t in project.tracks.items()}})\n"
     "def _probe():\n"
     "    while True:\n"
     "        probe.value = '<pre>' + _state() + '</pre>'\n"
-    "        time.sleep(0.15)\n"
+    "        time.sleep(0.5)\n"
     "threading.Thread(target=_probe, daemon=True).start()\n"
     "probe",
     "LEGACY_PLAY",

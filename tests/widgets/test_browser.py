@@ -9,6 +9,16 @@ checks that
 * two clicks on the canvas reach the kernel: the Project gets a new contour
   with two points, which the studio's status line reports back.
 
+The studio tests serve a notebook with the studio alone (the race-horse clip
+and six contours, a probe widget showing the Python side's state, and a long
+spacer below so the page can scroll) in all three front ends at 1400x1000 and
+1000x800 windows, and check the layout (no sideways scrolling, the 3D view
+wholly visible), the wheel (zooms the canvas after a click on it with no
+Python-side error; the page scrolls with the pointer outside) and a drag in add
+mode (moves the point, adds none). The playback test plays and pauses and
+checks frames reach the page and stop. Frame rates are measured by
+``benchmarks/bench_widgets.py --browser``, not asserted here.
+
 Screenshots are saved to ``test-artifacts/browser/``.
 """
 
@@ -20,11 +30,19 @@ from pathlib import Path
 
 import pytest
 from browser_harness import (
+    FRAME_COUNTER_JS,
+    box_in_viewport,
     browser_available,
     chromium_page,
+    count_frames,
     element_is_blank,
+    horizontal_overflow,
     jupyter_server,
+    open_and_run,
+    probe_state,
+    wait_probe,
     widget_errors,
+    write_studio_notebook,
 )
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(600)]
@@ -147,6 +165,140 @@ def test_quickstart_in_voila(served):
             _check_studio(page, "voila")
         except Exception:
             _shot(page, "voila-failure")
+            print(server.log())
+            print("\n".join(page.console_messages[-40:]))
+            raise
+
+
+STUDIO_NB = "studio.ipynb"
+SIZES = [(1400, 1000), (1000, 800)]
+
+
+@pytest.fixture
+def studio_served(tmp_path):
+    write_studio_notebook(tmp_path / STUDIO_NB)
+    return tmp_path
+
+
+def _button(page, text: str):
+    return page.locator(".fauna-toolbar button", has_text=re.compile(rf"^\s*{text}\s*$")).last
+
+
+def _canvas_xy(box, xy, width=960):
+    """Screen position of an image pixel on the displayed canvas (960-px resolution)."""
+    s = box["width"] / width
+    return box["x"] + xy[0] * s, box["y"] + xy[1] * s
+
+
+def _check_layout_wheel_drag(page, name: str) -> None:
+    studio = page.locator(".fauna-studio").last
+    studio.scroll_into_view_if_needed()
+    page.wait_for_timeout(1500)
+    assert not widget_errors(page), widget_errors(page)
+    # layout: nothing scrolls sideways, the canvas keeps its aspect, the 3D view fits
+    assert horizontal_overflow(page) == [], horizontal_overflow(page)
+    canvas = page.locator("canvas.fauna-frame-canvas").last
+    box = canvas.bounding_box()
+    assert box["width"] / box["height"] == pytest.approx(960 / 540, rel=0.01)
+    view3d = page.locator(".fauna-skeleton-view canvas").last
+    view3d.scroll_into_view_if_needed()
+    page.wait_for_timeout(800)
+    ok, where = box_in_viewport(page, view3d)
+    assert ok, f"the 3D view is not wholly visible: {where}"
+    assert not element_is_blank(view3d), "the 3D view is blank"
+    _shot(page, f"{name}-3d")
+
+    # wheel with the pointer outside the canvas: the page scrolls
+    canvas.scroll_into_view_if_needed()
+    box = canvas.bounding_box()
+    y0 = box["y"]
+    # beside the canvas, on the left (the prompt column in Lab and Notebook 7, the margin in
+    # Voila); at 1000 px the toolbar wraps, so the left edge is near
+    page.mouse.move(max(2.0, box["x"] - 12), box["y"] + 0.5 * box["height"])
+    page.mouse.wheel(0, 240)
+    page.wait_for_timeout(600)
+    assert canvas.bounding_box()["y"] < y0 - 50, "the page did not scroll"
+    assert probe_state(page)["zoom"] == 1.0
+
+    # wheel over the canvas after a click on it (pan mode: the click adds nothing)
+    canvas.scroll_into_view_if_needed()
+    _button(page, "pan").click()
+    wait_probe(page, lambda s: True)
+    box = canvas.bounding_box()
+    cx, cy = box["x"] + 0.5 * box["width"], box["y"] + 0.5 * box["height"]
+    page.mouse.click(cx, cy)
+    page.wait_for_timeout(300)
+    page.mouse.wheel(0, -120)
+    state = wait_probe(page, lambda s: s["zoom"] > 1.0)
+    assert state["wheel"] >= 1 and state["errors"] == [], state
+    page.locator(".fauna-toolbar button[title='whole frame (0)']").last.click()
+    wait_probe(page, lambda s: s["zoom"] == 1.0)
+    _shot(page, f"{name}-wheel")
+
+    # add mode: a drag that starts near a point moves it and adds no point
+    _button(page, "add").click()
+    box = canvas.bounding_box()
+    x0, y0 = _canvas_xy(box, (338.0 + 3, 181.6 + 2))  # 3.6 image px from 'back' point 0
+    dx = 30 * box["width"] / 960
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    for k in range(1, 7):
+        page.mouse.move(x0 + dx * k / 6, y0)
+        page.wait_for_timeout(60)
+    page.mouse.up()
+    state = wait_probe(page, lambda s: abs(s["p0"]["back"][0] - 368.0) < 2.5, timeout=20)
+    assert state["npts"]["back"] == 10 and state["draft"] == 0, state
+    assert state["p0"]["back"][1] == pytest.approx(181.6, abs=2.5), state
+    assert state["errors"] == [], state
+    _shot(page, f"{name}-dragged")
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
+def test_studio_layout_wheel_and_drag(studio_served, kind, size):
+    name = f"studio-{kind}-{size[0]}x{size[1]}"
+    with (
+        jupyter_server(kind, studio_served, notebook=STUDIO_NB, timeout=90) as server,
+        chromium_page(*size) as page,
+    ):
+        try:
+            open_and_run(page, server, STUDIO_NB)
+            _check_layout_wheel_drag(page, name)
+        except Exception:
+            _shot(page, f"{name}-failure")
+            print(server.log())
+            print("\n".join(page.console_messages[-40:]))
+            raise
+
+
+@pytest.mark.parametrize("kind", ["lab", "voila"])
+def test_playback_reaches_the_page_and_pauses(studio_served, kind):
+    with (
+        jupyter_server(kind, studio_served, notebook=STUDIO_NB, timeout=90) as server,
+        chromium_page(1400, 1000, init_script=FRAME_COUNTER_JS) as page,
+    ):
+        try:
+            open_and_run(page, server, STUDIO_NB)
+            play = page.locator(".fauna-play").last
+            play.scroll_into_view_if_needed()
+            page.wait_for_timeout(1500)
+            t0 = page.evaluate("() => performance.now()")
+            play.click()
+            wait_probe(page, lambda s: s["frame"] >= 10, timeout=30)
+            t_pause = page.evaluate("() => performance.now()")
+            play.click()
+            page.wait_for_timeout(1500)
+            stopped = probe_state(page)["frame"]
+            t_settled = page.evaluate("() => performance.now()")
+            page.wait_for_timeout(1500)
+            drawn = count_frames(page, t0, t_pause)
+            assert drawn >= 5, f"only {drawn} frames reached the page"
+            assert count_frames(page, t_settled) == 0, "frames kept coming after the pause"
+            assert probe_state(page)["frame"] == stopped
+            assert probe_state(page)["errors"] == []
+            _shot(page, f"playback-{kind}")
+        except Exception:
+            _shot(page, f"playback-{kind}-failure")
             print(server.log())
             print("\n".join(page.console_messages[-40:]))
             raise

@@ -679,6 +679,10 @@ class Studio:
     def _on_session_change(self, what: set[str]) -> None:
         if "messages" in what:
             self._show_messages()
+        if "play" in what and self.view3d is not None:
+            # while playing the 3D view waits; hidden (its space kept) the page does not
+            # composite its WebGL canvas with every frame (costly without a GPU)
+            self.view3d.widget.layout.visibility = "hidden" if self.session.playing else None
         if "play" in what and not self.session.playing:
             if self.view3d is not None:
                 self.view3d.catch_up()

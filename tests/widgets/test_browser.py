@@ -125,7 +125,8 @@ def _check_studio(page, kind: str) -> None:
     )
     canvas.scroll_into_view_if_needed()
     box = canvas.bounding_box()
-    for fx, fy in ((0.30, 0.40), (0.45, 0.35)):
+    # away from the drawn contours (a press within 10 px of a point grabs it instead)
+    for fx, fy in ((0.30, 0.40), (0.35, 0.50)):
         page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
         page.wait_for_timeout(400)
     expected = f"{n_before + 1} contours"

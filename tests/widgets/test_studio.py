@@ -312,6 +312,7 @@ def test_play_and_pause_from_the_timeline(studio):
     tl.player.fps = 200.0
     tl.play_button.value = True
     assert studio.session.playing
+    assert studio.view3d.widget.layout.visibility == "hidden"  # waits while playing
     deadline = time.monotonic() + 10
     while p.view.frame < 4 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -320,6 +321,7 @@ def test_play_and_pause_from_the_timeline(studio):
     time.sleep(0.1)
     assert p.view.frame == stopped >= 4 and not studio.session.playing
     assert tl.slider.value == stopped and tl.play_button.icon == "play"
+    assert studio.view3d.widget.layout.visibility is None
     # the 3D view waited while playing and caught up at the pause
     world = p.world_transforms(stopped)
     np.testing.assert_allclose(

@@ -11,7 +11,7 @@ with nbclient in a new kernel and times it:
 * ``cold``: the same environment with fauna_nb's numba caches deleted (the
   former Binder, which compiled at run time) -- the baseline, same run.
 
-Run: ``python binder/first_run.py [--keep DIR]`` (takes several minutes: it
+Run: ``python binder/first_run.py [--keep DIR | --reuse DIR]`` (takes several minutes: it
 installs ~115 packages, from pip's cache when it has them).
 """
 
@@ -63,31 +63,33 @@ def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--keep", help="build in this folder and keep it")
+    ap.add_argument("--reuse", help="time again in a folder built before with --keep")
     ap.add_argument("--python", default=shutil.which("python3.11") or sys.executable)
     args = ap.parse_args()
-    root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="fauna-binder-"))
-    if root.exists():
-        shutil.rmtree(root)
-    root.mkdir(parents=True)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
-    venv = root / "env"
-    t0 = time.perf_counter()
-    run([args.python, "-m", "venv", str(venv)], env=env)
+    root = Path(args.reuse or args.keep or tempfile.mkdtemp(prefix="fauna-binder-"))
+    venv, repo = root / "env", root / "repo"
     bindir = venv / "bin"
     env["PATH"] = f"{bindir}{os.pathsep}{env['PATH']}"
     env["VIRTUAL_ENV"] = str(venv)
-    run([str(bindir / "pip"), "install", "-q", "-r", str(REPO / "binder" / "requirements.txt")],
-        env=env, cwd=root)
-    t_req = time.perf_counter() - t0
-    repo = root / "repo"
-    repo.mkdir()
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", "HEAD"], check=True,
-                             capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(repo)], input=archive, check=True)
-    t1 = time.perf_counter()
-    run(["bash", "binder/postBuild"], env=env, cwd=repo)
-    t_post = time.perf_counter() - t1
+    t_req = t_post = float("nan")
+    if not args.reuse:
+        if root.exists():
+            shutil.rmtree(root)
+        root.mkdir(parents=True)
+        t0 = time.perf_counter()
+        run([args.python, "-m", "venv", str(venv)], env=env)
+        run([str(bindir / "pip"), "install", "-q", "-r",
+             str(REPO / "binder" / "requirements.txt")], env=env, cwd=root)
+        t_req = time.perf_counter() - t0
+        repo.mkdir()
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", "HEAD"], check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(repo)], input=archive, check=True)
+        t1 = time.perf_counter()
+        run(["bash", "binder/postBuild"], env=env, cwd=repo)
+        t_post = time.perf_counter() - t1
     session = dict(env, NUMBA_CPU_NAME="generic")  # what binder/start exports
     py = bindir / "python"
     warm = time_notebook(py, repo, session)
@@ -100,6 +102,8 @@ def main() -> None:
         p.unlink()
         removed += 1
     cold = time_notebook(py, repo, session)
+    if args.reuse or args.keep:  # put the caches back for the next --reuse
+        run(["bash", "binder/postBuild"], env=env, cwd=repo)
     print()
     print(f"Binder-like build: requirements {t_req:.0f} s, postBuild {t_post:.0f} s "
           f"(fauna_nb installed in {site})")
@@ -109,7 +113,8 @@ def main() -> None:
     print(f"{'cold baseline: numba caches deleted':44s} {cold[0]:11.1f}s {cold[1]:8.1f}s"
           f"   ({removed} cache files deleted)")
     print(f"target: first Run All <= 10 s -> {'met' if warm[1] <= 10 else 'NOT met'}")
-    if not args.keep:
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    if not (args.keep or args.reuse):
         shutil.rmtree(root, ignore_errors=True)
 
 

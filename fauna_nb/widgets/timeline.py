@@ -21,8 +21,8 @@ PLAY_REFRESH_S = 0.5
 #: the page acknowledges every ACK_EVERY-th frame (an acknowledgement is a comm round
 #: trip, which costs the page as much as a frame); playback waits when more than
 #: MAX_IN_FLIGHT frames are unacknowledged
-ACK_EVERY = 6
-MAX_IN_FLIGHT = 9
+ACK_EVERY = 2
+MAX_IN_FLIGHT = 3
 
 __all__ = ["Timeline", "marks_svg"]
 

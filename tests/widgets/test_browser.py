@@ -213,8 +213,8 @@ def _check_layout_wheel_drag(page, name: str) -> None:
     canvas.scroll_into_view_if_needed()
     box = canvas.bounding_box()
     y0 = box["y"]
-    # beside the canvas, on the left (the prompt column in Lab and Notebook 7, the margin in
-    # Voila); at 1000 px the toolbar wraps, so the left edge is near
+    # beside the canvas, on the left (the prompt column in Lab and Notebook 7, the margin
+    # in Voila)
     page.mouse.move(max(2.0, box["x"] - 12), box["y"] + 0.5 * box["height"])
     page.mouse.wheel(0, 240)
     page.wait_for_timeout(600)
@@ -224,22 +224,23 @@ def _check_layout_wheel_drag(page, name: str) -> None:
     # wheel over the canvas after a click on it (pan mode: the click adds nothing)
     canvas.scroll_into_view_if_needed()
     _button(page, "pan").click()
-    wait_probe(page, lambda s: True)
+    wheels = wait_probe(page, lambda s: True)["wheel"]
     box = canvas.bounding_box()
     cx, cy = box["x"] + 0.5 * box["width"], box["y"] + 0.5 * box["height"]
     page.mouse.click(cx, cy)
     page.wait_for_timeout(300)
     page.mouse.wheel(0, -120)
     state = wait_probe(page, lambda s: s["zoom"] > 1.0)
-    assert state["wheel"] >= 1 and state["errors"] == [], state
+    assert state["wheel"] > wheels and state["errors"] == [], state
     page.locator(".fauna-toolbar button[title='whole frame (0)']").last.click()
     wait_probe(page, lambda s: s["zoom"] == 1.0)
     _shot(page, f"{name}-wheel")
 
     # add mode: a drag that starts near a point moves it and adds no point
     _button(page, "add").click()
+    start = wait_probe(page, lambda s: True)["p0"]["back"]
     box = canvas.bounding_box()
-    x0, y0 = _canvas_xy(box, (338.0 + 3, 181.6 + 2))  # 3.6 image px from 'back' point 0
+    x0, y0 = _canvas_xy(box, (start[0] + 3, start[1] + 2))  # 3.6 image px from the point
     dx = 30 * box["width"] / 960
     page.mouse.move(x0, y0)
     page.mouse.down()
@@ -247,59 +248,56 @@ def _check_layout_wheel_drag(page, name: str) -> None:
         page.mouse.move(x0 + dx * k / 6, y0)
         page.wait_for_timeout(60)
     page.mouse.up()
-    state = wait_probe(page, lambda s: abs(s["p0"]["back"][0] - 368.0) < 2.5, timeout=20)
+    state = wait_probe(page, lambda s: abs(s["p0"]["back"][0] - start[0] - 30) < 2.5, timeout=20)
     assert state["npts"]["back"] == 10 and state["draft"] == 0, state
-    assert state["p0"]["back"][1] == pytest.approx(181.6, abs=2.5), state
+    assert state["p0"]["back"][1] == pytest.approx(start[1], abs=2.5), state
     assert state["errors"] == [], state
     _shot(page, f"{name}-dragged")
 
 
-@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def _check_playback(page, name: str) -> None:
+    play = page.locator(".fauna-play").last
+    play.scroll_into_view_if_needed()
+    page.wait_for_timeout(1000)
+    f0 = probe_state(page)["frame"]
+    t0 = page.evaluate("() => performance.now()")
+    play.click()
+    wait_probe(page, lambda s: s["frame"] >= f0 + 10, timeout=30)
+    t_pause = page.evaluate("() => performance.now()")
+    play.click()
+    page.wait_for_timeout(1500)
+    stopped = probe_state(page)["frame"]
+    t_settled = page.evaluate("() => performance.now()")
+    page.wait_for_timeout(1500)
+    drawn = count_frames(page, t0, t_pause)
+    assert drawn >= 5, f"only {drawn} frames reached the page"
+    assert count_frames(page, t_settled) == 0, "frames kept coming after the pause"
+    state = probe_state(page)
+    assert state["frame"] == stopped and state["errors"] == [], state
+    _shot(page, f"{name}-paused")
+
+
 @pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
-def test_studio_layout_wheel_and_drag(studio_served, kind, size):
-    name = f"studio-{kind}-{size[0]}x{size[1]}"
+def test_studio_layout_wheel_drag_and_playback(studio_served, kind):
+    """One page per front end, checked at 1400x1000 and again at 1000x800; then (Lab and
+    Voila) play and pause."""
     with (
         jupyter_server(kind, studio_served, notebook=STUDIO_NB, timeout=90) as server,
-        chromium_page(*size) as page,
+        chromium_page(*SIZES[0], init_script=FRAME_COUNTER_JS) as page,
     ):
+        name = f"studio-{kind}"
         try:
             open_and_run(page, server, STUDIO_NB)
-            _check_layout_wheel_drag(page, name)
+            for w, h in SIZES:
+                name = f"studio-{kind}-{w}x{h}"
+                page.set_viewport_size({"width": w, "height": h})
+                page.wait_for_timeout(1000)
+                _check_layout_wheel_drag(page, name)
+            if kind != "notebook":
+                name = f"studio-{kind}-playback"
+                _check_playback(page, name)
         except Exception:
             _shot(page, f"{name}-failure")
-            print(server.log())
-            print("\n".join(page.console_messages[-40:]))
-            raise
-
-
-@pytest.mark.parametrize("kind", ["lab", "voila"])
-def test_playback_reaches_the_page_and_pauses(studio_served, kind):
-    with (
-        jupyter_server(kind, studio_served, notebook=STUDIO_NB, timeout=90) as server,
-        chromium_page(1400, 1000, init_script=FRAME_COUNTER_JS) as page,
-    ):
-        try:
-            open_and_run(page, server, STUDIO_NB)
-            play = page.locator(".fauna-play").last
-            play.scroll_into_view_if_needed()
-            page.wait_for_timeout(1500)
-            t0 = page.evaluate("() => performance.now()")
-            play.click()
-            wait_probe(page, lambda s: s["frame"] >= 10, timeout=30)
-            t_pause = page.evaluate("() => performance.now()")
-            play.click()
-            page.wait_for_timeout(1500)
-            stopped = probe_state(page)["frame"]
-            t_settled = page.evaluate("() => performance.now()")
-            page.wait_for_timeout(1500)
-            drawn = count_frames(page, t0, t_pause)
-            assert drawn >= 5, f"only {drawn} frames reached the page"
-            assert count_frames(page, t_settled) == 0, "frames kept coming after the pause"
-            assert probe_state(page)["frame"] == stopped
-            assert probe_state(page)["errors"] == []
-            _shot(page, f"playback-{kind}")
-        except Exception:
-            _shot(page, f"playback-{kind}-failure")
             print(server.log())
             print("\n".join(page.console_messages[-40:]))
             raise

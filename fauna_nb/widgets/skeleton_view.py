@@ -73,11 +73,18 @@ class SkeletonView:
         self._volumes: list[p3.Mesh] = []
         self._texture = None
         self._plane = None
+        # the model and the image plane sit in a group shifted so that the model's centre
+        # (at construction) is the scene's origin: pythreejs' OrbitControls start aimed at
+        # the origin whatever their target trait says (Lab and Voila alike), so the first
+        # view is right without relying on it
+        self._centre = self._model_centre()
+        self._root = p3.Group(
+            children=[self._bones, self._joints, self._selected],
+            position=[float(-c) for c in self._centre],
+        )
         self.scene = p3.Scene(
             children=[
-                self._bones,
-                self._joints,
-                self._selected,
+                self._root,
                 p3.AmbientLight(intensity=0.6),
                 p3.DirectionalLight(position=[3, 5, 8], intensity=0.6),
             ],
@@ -135,7 +142,7 @@ class SkeletonView:
             ),
             position=[float(centre[0]), float(centre[1]), -0.001],
         )
-        self.scene.add(self._plane)
+        self._root.add(self._plane)
 
     def _texture_data(self) -> np.ndarray:
         import cv2
@@ -162,7 +169,7 @@ class SkeletonView:
                 continue
             mesh = p3.Mesh(sphere, material, matrixAutoUpdate=False)
             self._volumes.append(mesh)
-            self.scene.add(mesh)
+            self._root.add(mesh)
 
     def set_show_volumes(self, show: bool) -> None:
         """Show or hide the bone volumes (built on first use)."""
@@ -174,6 +181,11 @@ class SkeletonView:
         self.update()
 
     # ------------------------------------------------------------------ updating
+    def _model_centre(self) -> np.ndarray:
+        """Centre of the model's joints (world, metres) in the current frame."""
+        pts = self.project.world_transforms(self.project.view.frame)[:, :3, 3]
+        return (pts.min(axis=0) + pts.max(axis=0)) / 2
+
     def _joint_size(self) -> float:
         """Joint marker size in metres: 3 % of the model's longest side."""
         world = self.project.world_transforms(self.project.view.frame)
@@ -187,7 +199,7 @@ class SkeletonView:
         if "skeleton" in what and self._volumes:
             for mesh in self._volumes:
                 if mesh is not None:
-                    self.scene.remove(mesh)
+                    self._root.remove(mesh)
             self._volumes = []
             self._build_volumes()
         if what & {"frame", "motion", "skeleton", "selection_joint", "keyframes", "camera"}:
@@ -237,7 +249,7 @@ class SkeletonView:
         the side and above, the model filling about 80 % of the view's width.
         """
         world = self.project.world_transforms(self.project.view.frame)
-        pts = world[:, :3, 3]
+        pts = world[:, :3, 3] - self._centre  # scene coordinates (see __init__)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = (lo + hi) / 2
         size = max(hi[0] - lo[0], (hi[1] - lo[1]) * self.camera.aspect, 0.5)

@@ -333,7 +333,9 @@ def test_3d_view_defaults_readable(studio):
     view = studio.view3d
     assert any(m is not None and m.visible for m in view._volumes)
     assert view.controls.rotateSpeed < 1.0
-    target = np.array(view.controls.target)
+    # the first view aims at the scene's origin, where the model's centre was put
+    np.testing.assert_allclose(view.controls.target, [0, 0, 0], atol=1e-9)
+    target = np.array(view.controls.target) + view._centre  # back to world coordinates
     joints = studio.project.world_transforms()[:, :3, 3]
     assert np.all(target >= joints.min(axis=0) - 1e-9)
     assert np.all(target <= joints.max(axis=0) + 1e-9)

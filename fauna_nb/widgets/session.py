@@ -127,10 +127,13 @@ def _accepts(fn, keyword: str) -> bool:
     return keyword in params
 
 
-def track_between_keys(project, names=None, *, start, stop, direction, **kwargs):
+def track_between_keys(project, names=None, *, start, stop, direction, between=True,
+                       **kwargs):
     """Track between key frames: ``Project.track(..., between_keys=True)`` when the
-    Project offers it, else a plain ``Project.track`` from ``start`` to ``stop``
-    (``direction="backward"`` runs from ``stop`` down to ``start``).
+    Project offers it and ``between`` is true (every span between the user's key
+    frames, both ways, blended: ``start``/``stop``/``direction`` do not apply), else
+    a plain ``Project.track`` from ``start`` to ``stop`` (``direction="backward"``
+    runs from ``stop`` down to ``start``).
 
     Returns ``(result, used_between_keys)``.
     """
@@ -138,7 +141,8 @@ def track_between_keys(project, names=None, *, start, stop, direction, **kwargs)
         raise ValueError(f"'from' frame {start} is after 'to' frame {stop}")
     if direction not in ("forward", "backward"):
         raise ValueError(f"direction must be 'forward' or 'backward', got {direction!r}")
-    if _accepts(project.track, "between_keys"):
+    if between and _accepts(project.track, "between_keys"):
+        kwargs.pop("should_stop", None)  # a between-keys run covers all spans at once
         result = project.track(names, start=start, stop=stop, between_keys=True, **kwargs)
         return result, True
     if direction == "forward":
@@ -151,20 +155,26 @@ def track_between_keys(project, names=None, *, start, stop, direction, **kwargs)
 def attention_frames(project) -> np.ndarray:
     """Frames that need attention, ascending.
 
-    ``Project.needs_attention()`` when the Project has it (frames, or a boolean
-    mask per frame); otherwise the frames where some contour that exists in
+    The union of the tracked frames that ``Project.needs_attention()`` flags
+    (not converged, low confidence: a DataFrame with a ``frame`` column, or
+    frames, or a boolean mask) and the frames where a contour that exists in
     other frames is absent, between its first and last frame.
     """
-    fn = getattr(project, "needs_attention", None)
-    if callable(fn):
-        out = fn()
-        arr = np.asarray(out if not isinstance(out, dict) else sorted(out))
-        if arr.dtype == bool:
-            return np.flatnonzero(arr)
-        return np.unique(arr.astype(int))
     from ..contours.track import FrameStatus
 
     need = np.zeros(project.n_frames, bool)
+    fn = getattr(project, "needs_attention", None)
+    if callable(fn):
+        out = fn()
+        if hasattr(out, "columns") and "frame" in out.columns:
+            arr = out["frame"].to_numpy()
+        else:
+            arr = np.asarray(out if not isinstance(out, dict) else sorted(out))
+        if arr.dtype == bool:
+            need[: arr.size] |= arr[: project.n_frames]
+        elif arr.size:
+            arr = arr.astype(int)
+            need[arr[(arr >= 0) & (arr < project.n_frames)]] = True
     for t in project.tracks.values():
         present = np.asarray(t.status) != FrameStatus.ABSENT
         idx = np.flatnonzero(present)
@@ -176,17 +186,8 @@ def attention_frames(project) -> np.ndarray:
 
 
 def next_attention_frame(project, frame: int, direction: int = +1) -> int | None:
-    """The next (``direction=+1``) or previous (-1) frame that needs attention, or None.
-
-    Uses ``Project.next_attention_frame`` when the Project has it.
-    """
-    fn = getattr(project, "next_attention_frame", None)
-    if callable(fn):
-        try:
-            out = fn(frame, direction=direction)
-        except TypeError:
-            out = fn(frame) if direction > 0 else None
-        return None if out is None else int(out)
+    """The next (``direction=+1``) or previous (-1) frame that needs attention, or None
+    (see :func:`attention_frames`)."""
     frames = attention_frames(project)
     ahead = frames[frames > frame] if direction > 0 else frames[frames < frame][::-1]
     return int(ahead[0]) if len(ahead) else None

@@ -21,6 +21,7 @@ import ipywidgets as W
 import numpy as np
 
 from ..project import LAYERS, MODES
+from .curves import MotionCurves
 from .frame_canvas import FrameCanvas
 from .session import FORCE_PRESETS, StudioSession, key_span, segment_group, track_between_keys
 from .skeleton_view import SkeletonView
@@ -297,7 +298,13 @@ class Studio:
         self.track_stop = W.Button(description="stop", icon="stop", disabled=True,
                                    tooltip="stop after the current frame")
         self.track_progress = W.IntProgress(min=0, max=1, value=0)
+        self.track_span = W.Button(
+            description="track span", icon="forward",
+            tooltip="track only from 'from frame' to 'to frame' in the chosen direction",
+            layout=W.Layout(width="auto"),
+        )
         self.track_run.on_click(lambda _b: self._call(self.run_tracking))
+        self.track_span.on_click(lambda _b: self._call(self.run_tracking, between=False))
         self.track_stop.on_click(lambda _b: self._stop_event.set())
         track_panel = W.VBox(
             [
@@ -307,7 +314,7 @@ class Studio:
                        layout=W.Layout(flex_flow="row wrap")),
                 W.HBox([self.force_length, self.force_angle, self.force_edge],
                        layout=W.Layout(flex_flow="row wrap")),
-                W.HBox([self.track_run, self.track_stop, self.track_progress],
+                W.HBox([self.track_run, self.track_span, self.track_stop, self.track_progress],
                        layout=W.Layout(flex_flow="row wrap")),
             ]
         )
@@ -395,7 +402,10 @@ class Studio:
                                     button_style="primary", layout=W.Layout(width="auto"),
                                     tooltip="pull the model to the anchored contours")
         self.pull_button.on_click(lambda _b: self._call(self.run_pull))
-        self.plot = W.Output(layout=W.Layout(width="100%", max_width="640px"))
+        # clickable curves of the selected joint: the marker follows the frame, a click on a
+        # sample goes to its frame (fauna_nb.widgets.curves)
+        self.plot = MotionCurves(on_frame=lambda f: self._call(self.project.set_frame, f))
+        self.plot.layout.max_width = "640px"
         pull_panel = W.VBox([W.HBox([self.pull_method, self.pull_button]), self.plot])
         # save
         self.save_path = W.Text(value=f"{p.name}.fauna", description="file",
@@ -484,15 +494,16 @@ class Studio:
         if name != self.project.view.selected:
             self._call(self.project.select, name)
 
-    def run_tracking(self, *, background: bool = True) -> None:
-        """Track the selected contour (all when none) over the panel's span, in a worker thread.
+    def run_tracking(self, *, background: bool = True, between: bool = True) -> None:
+        """Track the selected contour (all when none), in a worker thread.
 
-        The span is 'from frame' to 'to frame' (by default the key frames
-        around the current frame); forward starts at 'from', backward at
-        'to'. Uses ``Project.track(..., between_keys=True)`` when the Project
-        has it (see :func:`~fauna_nb.widgets.session.track_between_keys`).
-        The stop button ends the run after the current frame. With
-        ``background=False`` (tests, scripts) the call blocks.
+        ``between=True`` (the main button) runs ``Project.track(...,
+        between_keys=True)``: every span between the user's key frames, both
+        ways, blended (see :func:`~fauna_nb.widgets.session.track_between_keys`).
+        ``between=False`` ("track span") tracks 'from frame' to 'to frame' (by
+        default the key frames around the current frame); forward starts at
+        'from', backward at 'to'; the stop button ends it after the current
+        frame. With ``background=False`` (tests, scripts) the call blocks.
         """
         p = self.project
         if self._worker is not None and self._worker.is_alive():
@@ -520,16 +531,17 @@ class Studio:
             try:
                 self.session.run(
                     track_between_keys, p, names, start=start, stop=stop, direction=direction,
-                    predict=self.track_predict.value, progress=False, should_stop=should_stop,
-                    forces=forces, action="track",
-                    done=lambda _r: f"tracked {label} {direction} over frames {start}-{stop}",
+                    between=between, predict=self.track_predict.value, progress=False,
+                    should_stop=should_stop, forces=forces, action="track",
+                    done=lambda r: (f"tracked {label} between its key frames" if r[1] else
+                                    f"tracked {label} {direction} over frames {start}-{stop}"),
                 )
             finally:
-                self.track_run.disabled = False
+                self.track_run.disabled = self.track_span.disabled = False
                 self.track_stop.disabled = True
                 self.track_progress.value = total
 
-        self.track_run.disabled = True
+        self.track_run.disabled = self.track_span.disabled = True
         self.track_stop.disabled = False
         if background:
             self._worker = threading.Thread(target=work, daemon=True)
@@ -563,6 +575,8 @@ class Studio:
     def _on_joint(self, name: str) -> None:
         self.project.select_joint(name)
         self._show_joint_angles()
+        if self.project.motion is not None:
+            self.plot_motion()  # selecting a joint shows its curves
 
     def _show_joint_angles(self) -> None:
         p = self.project
@@ -607,13 +621,12 @@ class Studio:
         self.plot_motion()
 
     def plot_motion(self) -> None:
-        """Plot the selected joint's angles over the pulled frames in the pull panel.
+        """Show the selected joint's angles over the pulled frames in the pull panel.
 
         The x axis spans the frames that have a pulled pose (all frames when
-        nothing was pulled), the y axis the angles plotted.
+        nothing was pulled), the y axis the angles plotted; the marker shows
+        the current frame and a click on a curve goes to that frame.
         """
-        import matplotlib.pyplot as plt
-
         p = self.project
         i = p.skeleton.index(self.joint.value)
         m = p.current_motion()
@@ -624,19 +637,15 @@ class Studio:
             keep = np.isfinite(res)
             keep[p.keyframe_frames()] = True
         idx = np.flatnonzero(keep)
-        lo, hi = idx.min(), idx.max()
-        self.plot.clear_output(wait=True)
-        with self.plot:
-            fig, ax = plt.subplots(figsize=(6.4, 2.4))
-            for axis, name in enumerate(AXIS_NAMES):
-                ax.plot(times[lo : hi + 1], np.degrees(m.rotations[lo : hi + 1, i, axis]),
-                        label=name)
-            ax.set_xlim(times[lo], times[hi] if hi > lo else times[lo] + 1.0 / p.video.fps)
-            ax.set_xlabel("time (s)")
-            ax.set_ylabel(f"{self.joint.value} (deg)")
-            ax.legend(loc="upper right", fontsize="small")
-            fig.tight_layout()
-            plt.show()
+        lo, hi = int(idx.min()), int(idx.max())
+        span = slice(lo, hi + 1)
+        self.plot.set_curves(
+            times[span],
+            {name: np.degrees(m.rotations[span, i, axis]) for axis, name in enumerate(AXIS_NAMES)},
+            frames=np.arange(lo, hi + 1),
+            unit=f"{self.joint.value} (deg)",
+        )
+        self.plot.set_frame(p.view.frame)
 
     def save(self):
         """Save the project to the path in the save panel."""
@@ -698,6 +707,8 @@ class Studio:
             # the next successful change clears the error bar (the log keeps it)
             self.session.error = None
             self._show_messages()
+        if "frame" in what:
+            self.plot.set_frame(self.project.view.frame)  # cheap: also while playing
         if what & {"frame", "selection"} and not self.session.playing:
             p = self.project
             start, stop = key_span(p, p.view.frame, p.view.selected)

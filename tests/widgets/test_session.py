@@ -108,6 +108,9 @@ def test_attention_fallback_and_navigation(project):
 class _NewApiProject:
     """A stand-in for a Project that has the between-key-frames API."""
 
+    n_frames = 4
+    tracks: dict = {}
+
     def __init__(self):
         self.calls = []
 
@@ -134,7 +137,7 @@ def test_adapter_falls_back_to_plain_track(project):
     ang = np.linspace(-0.5, 0.5, 5)
     project.new_contour(np.c_[80 + 30 * np.cos(ang), 60 + 30 * np.sin(ang)], frame=6)
     _, used = track_between_keys(project, None, start=3, stop=6, direction="backward",
-                                 predict="copy", progress=False)
+                                 between=False, predict="copy", progress=False)
     assert not used
     status = project.tracks["contour1"].status
     assert all(status[f] != FrameStatus.ABSENT for f in (3, 4, 5)) and status[2] == 0

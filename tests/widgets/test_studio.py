@@ -263,11 +263,16 @@ def test_track_panel_follows_key_frames_and_presets(studio):
     assert forces.length == 1.0 and forces.length_mode == "absolute"
     studio.track_direction.value = "backward"
     studio.track_from.value, studio.track_to.value = 5, 9
-    studio.run_tracking(background=False)
+    studio.run_tracking(background=False, between=False)  # the "track span" button
     track = p.tracks["contour1"]
     assert all(track.status[f] == FrameStatus.TRACKED for f in range(5, 9))
     assert track.status[4] != FrameStatus.TRACKED
     assert "backward" in studio.log.value and not studio.session.error
+    # the main button: every frame between the user's key frames 0 and 9, both ways
+    studio.run_tracking(background=False)
+    assert all(track.status[f] == FrameStatus.TRACKED for f in range(1, 9))
+    assert track.status[0] == track.status[9] == FrameStatus.USER
+    assert "between its key frames" in studio.log.value and not studio.session.error
     # from after to: an error in the app's words, no silent flip
     studio.track_from.value, studio.track_to.value = 9, 5
     studio.track_run.click()
@@ -342,3 +347,29 @@ def test_3d_view_defaults_readable(studio):
     view.camera.position = [9.0, 9.0, 9.0]
     studio.reset_3d.click()
     assert list(view.camera.position) != [9.0, 9.0, 9.0]
+
+
+def test_motion_curves_follow_the_frame_and_a_click_moves_it():
+    """The pull panel's curves: marker on the current frame, a click goes to a frame,
+    choosing a joint shows its curves."""
+    import numpy as np
+
+    import fauna_nb
+    from fauna_nb.model import Motion
+
+    frames = np.full((8, 60, 80, 3), 180, np.uint8)
+    p = fauna_nb.Project(fauna_nb.open_video(frames))
+    st = fauna_nb.Studio(p)
+    m = p.initial_motion()
+    rot = m.rotations.copy()
+    seg = p.skeleton.names[5]
+    rot[:, 5, 0] = np.linspace(0.0, 0.5, 8)
+    p.motion = Motion(rot, m.root_translation, m.fps)
+    st.joint.value = seg  # choosing a joint plots its curves
+    assert list(st.plot.lines.labels) == ["flexion", "abduction", "rotation"]
+    np.testing.assert_allclose(st.plot.lines.y[0], np.degrees(rot[:, 5, 0]))
+    p.set_frame(3)
+    assert st.plot.cursor.visible and st.plot.cursor.x[0] == pytest.approx(3 / p.video.fps)
+    # what bqplot's front end sends for a click on the 6th sample of the first curve
+    st.plot.hits._handle_custom_msgs(None, {"event": "element_click", "data": {"index": 5}})
+    assert p.view.frame == 5

@@ -37,7 +37,14 @@ from fauna_nb.model.validation import check_pose, check_skeleton
 from .camera import Camera, OrthographicCamera
 
 __all__ = [
+    "PROPORTION_GROUPS",
     "FitTarget",
+    "FitWarning",
+    "KeyframeFit",
+    "fit_keyframe",
+    "build_pose_library",
+    "mirror_pose",
+    "starting_poses",
     "fit_camera",
     "fit_pose",
     "resolve_targets",
@@ -230,6 +237,9 @@ def fit_camera(
         d = np.linalg.norm(cam.project(w) - px, axis=1)
         return cam, {t.name: float(v) for t, v in zip(tg, d, strict=True)}
     return cam
+
+
+_fit_camera = fit_camera  # fit_keyframe's argument of the same name shadows it
 
 
 # ---------------------------------------------------------------- pose
@@ -449,4 +459,597 @@ def fit_pose(
     out = Pose(rot, trans)
     if return_residuals:
         return out, target_residuals(skeleton, out, camera, targets)
+    return out
+
+
+# ================================================================ key-frame fit (multi-start)
+#: Supersegments whose lengths :func:`fit_keyframe` may fit (``proportions=True``), by
+#: anatomical group and segment-name suffix; left and right share a factor.
+PROPORTION_GROUPS = {
+    "body": ("thoracic", "lumbar"),
+    "neck": ("cervical",),
+    "head": ("head",),
+    "arm": ("F_scapula", "F_shoulder"),
+    "foreleg": ("F_elbow", "F_carpus"),
+    "thigh": ("H_hip", "H_stifle"),
+    "hind_cannon": ("H_hock",),
+    "digit": ("_fetlock", "_pastern", "_coffin"),
+}
+
+# prior stiffness (pixels per radian) by segment suffix: the distal digit joints bend only
+# where the image demands it (a foot landmark alone cannot tell pastern from coffin)
+_DISTAL_PRIOR = {"_pastern": 6.0, "_coffin": 4.0}
+
+
+_N_SCREENED = 6  # starts per appendage refined after screening by their raw residual
+_BEND_PRIOR = 30.0  # pixels per radian of whole-back bend
+
+
+class FitWarning(UserWarning):
+    """A key-frame fit left landmarks further from their clicks than the threshold."""
+
+
+@dataclass(frozen=True)
+class KeyframeFit:
+    """Result of :func:`fit_keyframe`.
+
+    Attributes
+    ----------
+    pose : Pose
+    camera : OrthographicCamera
+    skeleton : Skeleton
+        The skeleton the pose belongs to (with fitted proportions when asked).
+    residuals : dict
+        Landmark name -> pixel distance after the fit.
+    mean_px, max_px : float
+        Mean and largest residual, pixels.
+    start : str
+        The starting pose each appendage was taken from (e.g. ``"LF_scapula:
+        gallop@0.25, ..."``; ``"~"`` marks mirrored legs).
+    proportions : dict
+        Group -> length factor (1 when not fitted).
+    cost_per_start : dict
+        Start name -> summed mean residual of the appendages fitted from it (pixels).
+    """
+
+    pose: Pose
+    camera: OrthographicCamera
+    skeleton: Skeleton
+    residuals: dict
+    mean_px: float
+    max_px: float
+    start: str
+    proportions: dict
+    cost_per_start: dict
+
+
+def _x_box(skeleton: Skeleton, i: int) -> tuple[float, float]:
+    """Bounds of a segment's X (flexion) angle from its range or reach cone."""
+    lim = skeleton.segments[i].limits
+    if lim is None or getattr(lim, "is_free", False):
+        return -np.inf, np.inf
+    rng = getattr(lim, "range", None)
+    lo, hi = -np.inf, np.inf
+    if rng is not None:
+        lo, hi = float(rng.min[0]), float(rng.max[0])
+    cone = getattr(lim, "cone", None)
+    if cone is not None:
+        poly = np.asarray(cone.polygon, dtype=float)
+        th = np.arctan2(-poly[:, 1], poly[:, 2])
+        lo, hi = max(lo, float(th.min())), min(hi, float(th.max()))
+    return lo, hi
+
+
+def mirror_pose(skeleton: Skeleton, pose: Pose) -> Pose:
+    """The pose with the left and right legs' joint angles swapped.
+
+    A side view cannot tell the near from the far leg of a pair; a fit tries
+    both. Segments named ``L<rest>`` and ``R<rest>`` swap (``LF_carpus`` with
+    ``RF_carpus``, ``L_eye`` with ``R_eye``).
+    """
+    rot = np.array(pose.rotations, dtype=float)
+    out = rot.copy()
+    for i, s in enumerate(skeleton.segments):
+        if s.name[:1] == "L" and ("R" + s.name[1:]) in skeleton and s.name[1:2] in ("F", "H",
+                                                                                     "_"):
+            j = skeleton.index("R" + s.name[1:])
+            out[i], out[j] = rot[j], rot[i]
+    return Pose(out, np.array(pose.root_translation, dtype=float))
+
+
+def _library_path():
+    from fauna_nb.data import data_dir
+
+    return data_dir() / "gait_poses.json"
+
+
+def build_pose_library(skeleton: Skeleton | None = None, *,
+                       gaits: Sequence[str] = ("walk", "trot", "canter", "gallop"),
+                       n_phases: int = 4) -> dict:
+    """Sample the synthetic gait library into starting poses (what ``gait_poses.json`` holds).
+
+    Runs :func:`fauna_nb.capture.synthetic.horse_gait` for every gait (tens of
+    seconds) and keeps ``n_phases`` evenly spaced phases of the stride.
+
+    Returns
+    -------
+    dict
+        ``"gait@phase"`` -> ``{"rotations": {segment: [x, y, z] degrees}, "root_height": m}``.
+    """
+    from fauna_nb.model.presets import horse
+
+    from .synthetic import horse_gait
+
+    sk = horse() if skeleton is None else skeleton
+    if isinstance(n_phases, bool) or not isinstance(n_phases, (int, np.integer)) or n_phases < 1:
+        raise ValueError(f"n_phases must be an integer >= 1, got {n_phases!r}")
+    out = {}
+    for g in gaits:
+        sg = horse_gait(g, n_frames=16 * n_phases, fps=16.0 * n_phases, skeleton=sk)
+        f0 = float(sg.params["stride_frequency"])
+        m = sg.motion
+        for k in range(n_phases):
+            ph = k / n_phases
+            t = int(round(ph / f0 * m.fps)) % m.n_frames
+            rot = np.degrees(m.rotations[t])
+            out[f"{g}@{ph:.2f}"] = {
+                "rotations": {s.name: [round(float(v), 2) for v in rot[i]]
+                              for i, s in enumerate(sk.segments) if np.any(np.abs(rot[i]) > 0.05)},
+                "root_height": round(float(m.root_translation[t][1]), 4),
+            }
+    return out
+
+
+def starting_poses(skeleton: Skeleton, *, gaits: Sequence[str] | None = None,
+                   mirror: bool = True, library: Mapping | None = None) -> dict:
+    """Candidate starting poses for :func:`fit_keyframe`: the rest pose and gait phases.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        Joint angles are applied by segment name (rest-relative, so they fit
+        any scaled horse); skeletons without the horse's names get the rest
+        pose only.
+    gaits : sequence of str, optional
+        Keep only these gaits of the library (default all: walk, trot,
+        canter, gallop).
+    mirror : bool
+        Add every gait pose with the left and right legs swapped (:func:`mirror_pose`).
+    library : mapping, optional
+        Poses as returned by :func:`build_pose_library`; default the bundled
+        ``fauna_nb/data/gait_poses.json`` (the synthetic library sampled at 4
+        phases of each gait's stride).
+
+    Returns
+    -------
+    dict
+        Name (``"rest"``, ``"gallop@0.25"``, ``"~gallop@0.25"`` mirrored) -> Pose.
+    """
+    import json
+
+    out = {"rest": Pose.rest(skeleton)}
+    if library is None:
+        with open(_library_path(), encoding="utf-8") as f:
+            library = json.load(f)["poses"]
+    for name, entry in library.items():
+        if gaits is not None and name.split("@")[0] not in gaits:
+            continue
+        rot = np.zeros((skeleton.n_segments, 3))
+        hit = 0
+        for seg, ang in entry["rotations"].items():
+            if seg in skeleton:
+                rot[skeleton.index(seg)] = np.radians(ang)
+                hit += 1
+        if hit == 0:
+            continue
+        tr = np.array(Pose.rest(skeleton).root_translation, dtype=float)
+        p = Pose(rot, tr)
+        out[name] = p
+        if mirror:
+            out["~" + name] = mirror_pose(skeleton, p)
+    return out
+
+
+def _scaled_skeleton(skeleton: Skeleton, factors: Mapping[str, float]) -> Skeleton:
+    from fauna_nb.model import geometry
+
+    sk = skeleton
+    for group, f in factors.items():
+        if abs(f - 1.0) < 1e-9:
+            continue
+        keys = PROPORTION_GROUPS[group]
+        names = [s.name for s in sk.segments
+                 if s.group in keys or any(s.name.endswith(k) for k in keys if k.startswith("_")
+                                           or k[:2] in ("F_", "H_"))]
+        if names:
+            sk = geometry.scale_supersegment(sk, names, float(f), keep_on_ground=False)
+    return sk
+
+
+class _Problem:
+    """Camera + trunk + appendage angles packed in one parameter vector."""
+
+    def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True):
+        self.sk = skeleton
+        self.tg = tg
+        self.px = np.array([t.pixel for t in tg])
+        self.fit_cam = fit_cam
+        parents = skeleton.parents
+        movable: set[int] = set()
+        for t in tg:
+            i = t.segment
+            own = np.linalg.norm(t.local) > 1e-12
+            while i >= 0 and i not in trunk_idx:
+                if (i != t.segment or own) and i not in fixed:
+                    movable.add(i)
+                i = int(parents[i])
+        # the lumbosacral joint bends the croup against the back (gallop, jump)
+        if "pelvis" in skeleton and any(t.segment == skeleton.index("pelvis") or
+                                        self._below(t.segment, skeleton.index("pelvis"))
+                                        for t in tg):
+            movable.add(skeleton.index("pelvis"))
+        self.segs = np.array(sorted(movable), dtype=np.intp)
+        box = [_x_box(skeleton, int(i)) for i in self.segs]
+        self.lo_a = np.array([b[0] for b in box])
+        self.hi_a = np.array([b[1] for b in box])
+        names = [skeleton.segments[int(i)].name for i in self.segs]
+        self.prior = np.array([_DISTAL_PRIOR.get(next((k for k in _DISTAL_PRIOR
+                                                        if n.endswith(k)), ""), prior)
+                               for n in names])
+        # the back bends as a whole: one parameter per spinal group, spread evenly
+        self.bends = []
+        if bend:
+            for g in ("thoracic", "lumbar"):
+                idx = np.array([i for i, s in enumerate(skeleton.segments)
+                                if s.group == g and i != 0], dtype=np.intp)
+                if idx.size:
+                    self.bends.append(idx)
+        box = [(-np.inf, np.inf)] * len(self.bends)
+        for k, idx in enumerate(self.bends):
+            los, his = zip(*(_x_box(skeleton, int(i)) for i in idx), strict=True)
+            box[k] = (float(np.sum(los)), float(np.sum(his)))
+        self.lo_b = np.array([b[0] for b in box])
+        self.hi_b = np.array([b[1] for b in box])
+
+    def _below(self, i, anc):
+        parents = self.sk.parents
+        while i >= 0:
+            if i == anc:
+                return True
+            i = int(parents[i])
+        return False
+
+    def pack(self, cam, rot, trans):
+        # the camera's scale only: its offset and the root translation would be one gauge
+        head = [np.log(cam.scale)] if self.fit_cam else []
+        return np.concatenate([head, [trans[0], trans[1], rot[0, 0]], rot[self.segs, 0],
+                               np.zeros(len(self.bends))])
+
+    def bounds(self):
+        nc = 1 if self.fit_cam else 0
+        lo = np.concatenate([[-np.inf] * nc, [-np.inf] * 3, self.lo_a, self.lo_b])
+        hi = np.concatenate([[np.inf] * nc, [np.inf] * 3, self.hi_a, self.hi_b])
+        return lo, hi
+
+    def unpack(self, x, cam, rot0, trans0):
+        k = 0
+        if self.fit_cam:
+            cam = OrthographicCamera(scale=float(np.exp(x[0])), cx=cam.cx, cy=cam.cy)
+            k = 1
+        rot = rot0.copy()
+        trans = trans0.copy()
+        trans[0], trans[1] = x[k], x[k + 1]
+        rot[0, 0] = x[k + 2]
+        na = len(self.segs)
+        rot[self.segs, 0] = x[k + 3:k + 3 + na]
+        for b, idx in zip(x[k + 3 + na:], self.bends, strict=True):
+            rot[idx, 0] = rot0[idx, 0] + b / len(idx)
+        return cam, rot, trans
+
+    def residual(self, x, cam, rot0, trans0, theta0):
+        cam, rot, trans = self.unpack(x, cam, rot0, trans0)
+        d = cam.project(_world_points(self.sk, (rot, trans), self.tg)) - self.px
+        nb = len(self.bends)
+        bend = x[len(x) - nb:] if nb else np.zeros(0)
+        return np.concatenate([d.ravel(), self.prior * (rot[self.segs, 0] - theta0),
+                               _BEND_PRIOR * bend])
+
+
+def _solve(problem: _Problem, cam, pose: Pose, max_nfev: int):
+    from scipy.optimize import least_squares
+
+    rot0 = np.array(pose.rotations, dtype=float)
+    trans0 = np.array(pose.root_translation, dtype=float)
+    theta0 = rot0[problem.segs, 0].copy()
+    lo, hi = problem.bounds()
+    x0 = problem.pack(cam, rot0, trans0)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    x0 = np.clip(x0, lo + 1e-6 * span, hi - 1e-6 * span)
+    theta0 = np.clip(theta0, problem.lo_a, problem.hi_a)
+    res = least_squares(problem.residual, x0, bounds=(lo, hi), method="trf",
+                        args=(cam, rot0, trans0, theta0), max_nfev=max_nfev, xtol=1e-8,
+                        ftol=1e-8)
+    cam2, rot, trans = problem.unpack(res.x, cam, rot0, trans0)
+    d = np.linalg.norm(cam2.project(_world_points(problem.sk, (rot, trans), problem.tg))
+                       - problem.px, axis=1)
+    return cam2, Pose(rot, trans), float(d.mean())
+
+
+def _fit_proportions(skeleton, pose, camera, targets, factors, stiffness, bounds):
+    from scipy.optimize import least_squares
+
+    groups = list(factors)
+    tg0 = resolve_targets(skeleton, targets)
+    px = np.array([t.pixel for t in tg0])
+
+    def fun(x):
+        f = dict(zip(groups, np.exp(x[3:]), strict=True))
+        sk = _scaled_skeleton(skeleton, f)
+        cam = OrthographicCamera(scale=float(np.exp(x[0])), cx=float(x[1]), cy=float(x[2]))
+        tg = resolve_targets(sk, targets)
+        d = cam.project(_world_points(sk, pose, tg)) - px
+        return np.concatenate([d.ravel(), stiffness * x[3:]])
+
+    x0 = np.concatenate([[np.log(camera.scale), camera.cx, camera.cy],
+                         np.log([factors[g] for g in groups])])
+    lo = np.concatenate([[-np.inf] * 3, [np.log(bounds[0])] * len(groups)])
+    hi = np.concatenate([[np.inf] * 3, [np.log(bounds[1])] * len(groups)])
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    res = least_squares(fun, x0, bounds=(lo, hi), method="trf", max_nfev=60)
+    f = dict(zip(groups, (float(v) for v in np.exp(res.x[3:])), strict=True))
+    cam = OrthographicCamera(scale=float(np.exp(res.x[0])), cx=float(res.x[1]),
+                             cy=float(res.x[2]))
+    return f, cam
+
+
+def _appendage_groups(skeleton, tg, trunk_idx, fixed):
+    """(first segment below the trunk, movable segment indices, targets) per appendage."""
+    parents = skeleton.parents
+    groups: dict[int, list] = {}
+    for t in tg:
+        if t.segment in trunk_idx:
+            continue
+        i = t.segment
+        path = []
+        while i >= 0 and i not in trunk_idx:
+            path.append(i)
+            i = int(parents[i])
+        groups.setdefault(path[-1], []).append(t)
+    out = []
+    for first, gtg in groups.items():
+        movable = set()
+        for t in gtg:
+            i = t.segment
+            own = np.linalg.norm(t.local) > 1e-12
+            while i >= 0 and i not in trunk_idx:
+                if (i != t.segment or own) and i not in fixed:
+                    movable.add(i)
+                i = int(parents[i])
+        if movable:
+            out.append((first, np.array(sorted(movable), dtype=np.intp), gtg))
+    return out
+
+
+def _group_solve(skeleton, rot, trans, camera, gtg, segs, prior, max_nfev=60):
+    """Flexion angles of one appendage's segments fitted to its targets (``rot`` is the start).
+
+    Returns the angles and the mean pixel residual.
+    """
+    from scipy.optimize import least_squares
+
+    px = np.array([t.pixel for t in gtg])
+    box = [_x_box(skeleton, int(i)) for i in segs]
+    lo = np.array([b[0] for b in box])
+    hi = np.array([b[1] for b in box])
+    theta0 = np.clip(rot[segs, 0], lo, hi)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    x0 = np.clip(theta0, lo + 1e-6 * span, hi - 1e-6 * span)
+    names = [skeleton.segments[int(i)].name for i in segs]
+    w = np.array([_DISTAL_PRIOR.get(next((k for k in _DISTAL_PRIOR if n.endswith(k)), ""), prior)
+                  for n in names])
+    r = rot.copy()
+
+    def fun(x):
+        r[segs, 0] = x
+        d = camera.project(_world_points(skeleton, (r, trans), gtg)) - px
+        return np.concatenate([d.ravel(), w * (x - theta0)])
+
+    res = least_squares(fun, x0, bounds=(lo, hi), method="trf", max_nfev=max_nfev)
+    r[segs, 0] = res.x
+    d = np.linalg.norm(camera.project(_world_points(skeleton, (r, trans), gtg)) - px, axis=1)
+    return res.x, float(d.mean())
+
+
+def fit_keyframe(
+    skeleton: Skeleton,
+    targets: Mapping,
+    *,
+    camera: Camera | None = None,
+    pose: Pose | None = None,
+    starts: Mapping | None = None,
+    fit_camera: bool = True,
+    proportions: bool | Sequence[str] = False,
+    limits: bool = True,
+    prior: float = 3.0,
+    proportion_stiffness: float = 40.0,
+    proportion_bounds: tuple[float, float] = (0.8, 1.25),
+    warn_px: float | None = 5.0,
+) -> KeyframeFit:
+    """Fit the camera, the pose (and optionally the proportions) to clicked landmarks.
+
+    Unlike :func:`fit_pose` (trunk first, then each appendage from the given
+    pose), every unknown is solved in one bounded least-squares problem: the
+    orthographic camera (scale, offset), the trunk (root translation in the
+    image plane, pitch, the lumbosacral bend) and the flexion (X) angles of
+    every joint between the trunk and a target, from several starting poses:
+    the rest pose and phases of the synthetic gait library
+    (:func:`starting_poses`, with the legs mirrored because a side view cannot
+    tell the near leg from the far one). Given the trunk the appendages are
+    independent, so each leg, the neck and the tail takes the start whose
+    angles fit its own landmarks best; then everything is solved together.
+    With ``proportions`` the lengths of the
+    supersegments of :data:`PROPORTION_GROUPS` (body, neck, head, arm,
+    forearm+cannon, thigh+gaskin, hind cannon, digit; left and right alike)
+    are then fitted to the same landmarks (a stiff prior keeps them near the
+    preset, within ``proportion_bounds``), and the pose is fitted again: the
+    individual horse.
+
+    Joint angles stay within the limits' flexion bounds (``limits=True``); a
+    weak prior ``prior * (theta - theta_start)`` (pixels per radian) keeps
+    joints no target constrains near the start, so withheld joints land where
+    the gait library puts them.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    targets : mapping str -> (x, y)
+        Landmark or segment names (e.g. Horse-10 names after
+        :func:`fauna_nb.capture.landmark_maps.with_keypoint_landmarks`) to
+        pixels; at least 3.
+    camera : Camera, optional
+        Starting (or, with ``fit_camera=False``, fixed) camera; default
+        fitted to the targets from each start.
+    pose : Pose, optional
+        An extra start (e.g. the previous key frame), named ``"given"``.
+    starts : mapping name -> Pose, optional
+        Starting poses; default :func:`starting_poses`.
+    fit_camera : bool
+    proportions : bool or sequence of str
+        Fit the lengths of all (True) or the named :data:`PROPORTION_GROUPS`.
+    limits : bool
+        Bound the flexion angles by the joint limits.
+    prior : float
+        Pixels per radian toward the starting angles (>= 0).
+    proportion_stiffness : float
+        Pixels per unit log-length-factor toward the preset.
+    proportion_bounds : (float, float)
+        Smallest and largest length factor.
+    warn_px : float or None
+        Warn (:class:`FitWarning`) naming the landmarks left further than this
+        many pixels from their clicks; None never warns.
+
+    Returns
+    -------
+    KeyframeFit
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad skeleton, targets or settings; fewer than 3 targets; no camera
+        with ``fit_camera=False``.
+    """
+    import warnings
+
+    check_skeleton(skeleton)
+    tg = resolve_targets(skeleton, targets)
+    if len(tg) < 3:
+        raise ValueError(f"fit_keyframe needs at least 3 targets, got {len(tg)}")
+    if not (np.isfinite(prior) and prior >= 0):
+        raise ValueError(f"prior must be a finite number >= 0, got {prior!r}")
+    if camera is not None:
+        _check_camera(camera)
+        if not isinstance(camera, OrthographicCamera):
+            raise ValueError("fit_keyframe fits an orthographic camera; got "
+                             f"{type(camera).__name__}")
+    elif not fit_camera:
+        raise ValueError("fit_camera=False needs a camera")
+    if proportions is True:
+        groups = list(PROPORTION_GROUPS)
+    elif proportions is False or proportions is None:
+        groups = []
+    else:
+        groups = list(proportions)
+        bad = [g for g in groups if g not in PROPORTION_GROUPS]
+        if bad:
+            raise ValueError(f"unknown proportion groups {bad}; known: {list(PROPORTION_GROUPS)}")
+    sk0 = skeleton
+    if not limits:
+        import dataclasses
+
+        sk0 = skeleton.replace_segments([dataclasses.replace(s, limits=None)
+                                         for s in skeleton.segments])
+    cand = dict(starting_poses(sk0) if starts is None else starts)
+    if pose is not None:
+        check_pose(sk0, pose)
+        cand = {"given": pose, **cand}
+    if not cand:
+        raise ValueError("no starting pose")
+    rigid = set(int(i) for i in sk0.indices(trunk_segments(sk0)))
+    trunk_names = {t.name: targets[t.name] for t in tg if t.segment in rigid}
+    # the pelvis bends at the lumbosacral joint in the global solve
+    trunk_idx = rigid - ({sk0.index("pelvis")} if "pelvis" in sk0 else set())
+    fixed = {i for i, s in enumerate(sk0.segments) if s.group in set(_DEFAULT_FIXED_GROUPS)}
+
+    # ---- 1. camera and rigid trunk, from the first start (the rest pose or the given one)
+    first = next(iter(cand.values()))
+    cam = camera
+    p = first
+    if cam is None:
+        pts = trunk_names if len(trunk_names) >= 2 else dict(targets)
+        cam = _fit_camera(sk0, p, pts)
+    for _ in range(3 if (fit_camera and len(trunk_names) >= 2) else 1):
+        if trunk_names:
+            p = fit_pose(sk0, p, cam, trunk_names, limits=limits)
+        if fit_camera and len(trunk_names) >= 2:
+            cam = _fit_camera(sk0, p, trunk_names)
+    # ---- 2. every appendage from its best start (legs are independent given the trunk)
+    rot = np.array(p.rotations, dtype=float)
+    trans = np.array(p.root_translation, dtype=float)
+    chosen = {}
+    costs = {}
+    for first_seg, gsegs, gtg in _appendage_groups(sk0, tg, rigid, fixed):
+        best = None
+        gpx = np.array([t.pixel for t in gtg])
+        screen = {}
+        for name, q in cand.items():
+            r = rot.copy()
+            r[gsegs] = np.asarray(q.rotations)[gsegs]
+            d = cam.project(_world_points(sk0, (r, trans), gtg)) - gpx
+            screen[name] = float(np.linalg.norm(d, axis=1).mean())
+        for name in sorted(screen, key=screen.get)[:_N_SCREENED]:
+            r = rot.copy()
+            r[gsegs] = np.asarray(cand[name].rotations)[gsegs]
+            x, c = _group_solve(sk0, r, trans, cam, gtg, gsegs, prior)
+            costs[name] = costs.get(name, 0.0) + c
+            if best is None or c < best[0]:
+                best = (c, name, r[gsegs].copy(), x)
+        rot[gsegs] = best[2]
+        rot[gsegs, 0] = best[3]
+        chosen[sk0.segments[first_seg].name] = best[1]
+    p = Pose(rot, trans)
+    # ---- 3. everything at once (camera, trunk, back, appendages) from there
+    cam, p, _ = _solve(_Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera), cam, p, 300)
+    win = ", ".join(f"{k}: {v}" for k, v in chosen.items()) or "rest"
+    sk = sk0
+    factors = {g: 1.0 for g in PROPORTION_GROUPS}
+    if groups:
+        fac = {g: 1.0 for g in groups}
+        for _ in range(2):
+            fac, cam = _fit_proportions(sk0, p, cam, targets, fac, proportion_stiffness,
+                                        proportion_bounds)
+            sk = _scaled_skeleton(sk0, fac)
+            cam, p, _ = _solve(_Problem(sk, resolve_targets(sk, targets), trunk_idx, fixed,
+                                        prior, fit_camera), cam, p, 400)
+        factors.update(fac)
+    if limits:
+        table = [s.limits for s in sk.segments]
+        rot = np.array(p.rotations)
+        for i, lim in enumerate(table):
+            if lim is not None and not getattr(lim, "is_free", False):
+                rot[i] = lim.project(rot[i], sk.euler_sequence)
+        p = Pose(rot, np.array(p.root_translation))
+    if not limits:
+        sk = skeleton if not groups else _scaled_skeleton(skeleton, {g: factors[g]
+                                                                     for g in groups})
+    res = target_residuals(sk, p, cam, targets)
+    vals = np.array(list(res.values()))
+    out = KeyframeFit(p, cam, sk, res, float(vals.mean()), float(vals.max()), win, factors,
+                      costs)
+    if warn_px is not None:
+        bad = {n: round(v, 1) for n, v in res.items() if v > warn_px}
+        if bad:
+            warnings.warn(f"fit_keyframe: {len(bad)} of {len(res)} landmarks are more than "
+                          f"{warn_px:g} px from their clicks: {bad} (mean {out.mean_px:.1f} px). "
+                          "Check the clicks (left/right legs swapped?), or fit proportions.",
+                          FitWarning, stacklevel=2)
     return out

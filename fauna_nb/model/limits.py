@@ -1072,13 +1072,16 @@ def default_horse_limits() -> dict[str, JointLimits]:
 
     Angles are relative to the preset's standing-square rest posture, in the
     preset's ``"XYZ"`` sequence (X: sagittal flexion/extension about the
-    horse's left-pointing axis, Y: abduction/adduction or lateral bending,
+    horse's right-pointing axis, Y: abduction/adduction or lateral bending,
     Z: axial rotation). A positive X rotation turns a segment
-    counter-clockwise when seen from the horse's left side; with the horse
+    counter-clockwise when seen from the horse's right side (the camera side,
+    ``docs/conventions.md``); with the horse
     facing +X (world) that moves the distal end of a leg segment cranially
     and raises the distal end of a neck or head segment. The figures are
     rounded, deliberately generous values of the ranges reported in the
-    equine locomotion literature (see ``docs/joint_limits.md``). The root
+    equine locomotion literature for walk, trot, gallop and jumping, so that
+    gallop and jump excursions and the stance hyperextension of the fetlock
+    are reachable (sources in ``docs/joint_limits.md``). The root
     (``L1``) is free. Shoulder and hip joints use reach cones.
 
     Returns
@@ -1104,22 +1107,22 @@ def default_horse_limits() -> dict[str, JointLimits]:
         lim[f"{side}_ear"] = _rng((-45, 45), (-45, 45), (-90, 90), "ear (pinna)")
     lim["nose"] = _rng((-5, 5), (-5, 5), (-5, 5), "nose (soft tissue)")
     for leg in ("LF", "RF"):
-        lim[f"{leg}_scapula"] = _rng((-20, 20), (-5, 5), (-5, 5), "thoracoscapular rotation")
-        lim[f"{leg}_shoulder"] = _cone((-40, 35), (-10, 10), (-10, 10),
+        lim[f"{leg}_scapula"] = _rng((-30, 30), (-8, 8), (-8, 8), "thoracoscapular rotation")
+        lim[f"{leg}_shoulder"] = _cone((-45, 45), (-10, 10), (-10, 10),
                                        "scapulohumeral joint; flexion = -X")
-        lim[f"{leg}_elbow"] = _rng((-10, 60), (-3, 3), (-3, 3), "elbow; flexion = +X")
-        lim[f"{leg}_carpus"] = _rng((-110, 5), (-5, 5), (-5, 5), "carpus; flexion = -X")
+        lim[f"{leg}_elbow"] = _rng((-20, 70), (-4, 4), (-4, 4), "elbow; flexion = +X")
+        lim[f"{leg}_carpus"] = _rng((-120, 10), (-5, 5), (-5, 5), "carpus; flexion = -X")
     for leg in ("LH", "RH"):
-        lim[f"{leg}_hip"] = _cone((-30, 45), (-15, 15), (-10, 10), "coxofemoral joint; "
+        lim[f"{leg}_hip"] = _cone((-48, 50), (-15, 15), (-10, 10), "coxofemoral joint; "
                                   "flexion = +X")
-        lim[f"{leg}_stifle"] = _rng((-70, 10), (-3, 3), (-5, 5), "stifle; flexion = -X")
-        lim[f"{leg}_hock"] = _rng((-10, 70), (-3, 3), (-3, 3), "tarsus (hock); flexion = +X")
+        lim[f"{leg}_stifle"] = _rng((-75, 40), (-5, 5), (-6, 6), "stifle; flexion = -X")
+        lim[f"{leg}_hock"] = _rng((-20, 85), (-3, 3), (-3, 3), "tarsus (hock); flexion = +X")
     for leg in ("LF", "RF", "LH", "RH"):
-        lim[f"{leg}_fetlock"] = _rng((-90, 40), (-5, 5), (-5, 5),
+        lim[f"{leg}_fetlock"] = _rng((-100, 75), (-5, 5), (-5, 5),
                                      "metacarpo/metatarsophalangeal joint; flexion = -X")
-        lim[f"{leg}_pastern"] = _rng((-20, 10), (-5, 5), (-5, 5),
+        lim[f"{leg}_pastern"] = _rng((-20, 20), (-5, 5), (-5, 5),
                                      "proximal interphalangeal joint; flexion = -X")
-        lim[f"{leg}_coffin"] = _rng((-40, 25), (-5, 5), (-5, 5),
+        lim[f"{leg}_coffin"] = _rng((-45, 30), (-5, 5), (-5, 5),
                                     "distal interphalangeal joint; flexion = -X")
     return lim
 

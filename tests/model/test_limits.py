@@ -313,7 +313,9 @@ def test_default_horse_limits_cover_the_horse_and_allow_rest():
     table = LimitTable.from_skeleton(sk2)
     assert table.contains(np.zeros((sk.n_segments, 3))).all()
     fet = lim["LF_fetlock"].range
-    np.testing.assert_allclose(np.degrees([fet.min[0], fet.max[0]]), [-90, 40])
+    np.testing.assert_allclose(np.degrees([fet.min[0], fet.max[0]]), [-100, 75])
+    # gallop stance: the fetlock extends ~60-70 deg beyond standing (docs/joint_limits.md)
+    assert np.degrees(fet.max[0]) >= 65
     assert lim["LH_hip"].cone is not None and lim["RF_shoulder"].cone is not None
     assert default_horse_limits() is not lim  # a fresh dict per call
 

@@ -637,6 +637,79 @@ class Project:
         self.set_keyframe(f, pose)
         return pose
 
+    def fit_keyframe_multistart(self, targets: dict, *, frame: int | None = None,
+                                fit_camera: bool = True, proportions=False,
+                                limits: bool = True, warn_px: float | None = 5.0, **kwargs):
+        """Set a key frame with :func:`fauna_nb.capture.fit.fit_keyframe` (several starts).
+
+        Camera and pose are fitted together from the gait library's poses;
+        with ``proportions`` the supersegment lengths too, and the project's
+        skeleton becomes the fitted one. The camera is replaced when
+        ``fit_camera``.
+
+        Returns
+        -------
+        KeyframeFit
+            With per-landmark ``residuals`` (pixels); a
+            :class:`~fauna_nb.capture.fit.FitWarning` names landmarks further
+            than ``warn_px``.
+        """
+        from .capture.fit import fit_keyframe
+
+        f = self._check_frame(frame)
+        given = self.pose(f) if self.keyframes is not None else None
+        fit = fit_keyframe(self.skeleton, targets, camera=self.camera if not fit_camera
+                           else None, pose=given, fit_camera=fit_camera,
+                           proportions=proportions, limits=limits, warn_px=warn_px, **kwargs)
+        if proportions:
+            self.set_skeleton(fit.skeleton)
+        if fit_camera:
+            self.set_camera(fit.camera)
+        self.set_keyframe(f, fit.pose)
+        return fit
+
+    def overlay(self, frames=None, *, truth=None, path=None, ncols: int = 4,
+                contours: bool = True, panel_width: float = 3.2, suptitle=None):
+        """Frames with the tracked contours and the projected skeleton (a contact sheet).
+
+        Parameters
+        ----------
+        frames : int or sequence of int, optional
+            Frames to draw (default: the current frame).
+        truth : mapping frame -> (mapping name -> (x, y)), optional
+            Landmark annotations to mark per frame, each joined to the model's
+            point of that name.
+        path : str or os.PathLike, optional
+            Write a PNG there (the figure is closed) and return the path.
+        ncols : int
+        contours : bool
+            Draw the contours present in each frame.
+        panel_width : float
+        suptitle : str, optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure or pathlib.Path
+        """
+        from .capture.overlay import contact_sheet
+
+        if frames is None:
+            frames = [self.view.frame]
+        elif np.isscalar(frames):
+            frames = [int(frames)]
+        frames = [self._check_frame(int(f)) for f in frames]
+        images = [np.asarray(self.video[f]) for f in frames]
+        poses = [self.pose(f) for f in frames]
+        conts = None
+        if contours:
+            conts = [{n: t.points[f] for n, t in self.tracks.items() if t.has_frame(f)}
+                     for f in frames]
+        tr = None if truth is None else [truth.get(f) for f in frames]
+        return contact_sheet(images, skeleton=self.skeleton, poses=poses, camera=self.camera,
+                             contours=conts, truth=tr, titles=[f"frame {f}" for f in frames],
+                             ncols=ncols, panel_width=panel_width, path=path,
+                             suptitle=suptitle)
+
     def keyframe_frames(self) -> list[int]:
         """Frames that are model key frames."""
         return [] if self.keyframes is None else self.keyframes.frames.tolist()

@@ -18,6 +18,10 @@ Layout (see ``docs/motion_tables.md``)
                                     (local z, the long axis), in the order of
                                     the skeleton's Euler sequence. The root
                                     segment's angles are the body orientation.
+  ``(<joint>, "anatomical", <c>)``  anatomical joint angle, degrees
+                                    (:mod:`fauna_nb.motion.angles`): horse
+                                    ``included`` / ``flexion`` per limb joint,
+                                    human ``angle`` per OpenSim coordinate
   ``(<point>, "position", x|y|z)``  world position, metres: joint centres
                                     (``<point>`` = segment name) and/or
                                     landmarks (``<point>`` = landmark name)
@@ -136,6 +140,7 @@ def motion_to_dataframe(
     segments: Sequence[str] | None = None,
     first_frame: int = 0,
     provenance: Sequence[Mapping] | None = None,
+    anatomical: bool = True,
 ) -> pd.DataFrame:
     """Tabulate a motion: angles, root translation, positions, residuals, flags.
 
@@ -164,6 +169,11 @@ def motion_to_dataframe(
         time is ``frame / fps``).
     provenance : sequence of dict, optional
         Earlier steps (e.g. the pull settings) to record before this one.
+    anatomical : bool
+        Add the anatomical joint angles of :mod:`fauna_nb.motion.angles`
+        (horse: ``(<segment>, "anatomical", "included" | "flexion")`` for
+        every limb joint; human: ``(<opensim name>, "anatomical", "angle")``
+        for ``hip_flexion_l`` ... ``ankle_angle_r``), always in degrees.
 
     Returns
     -------
@@ -226,6 +236,15 @@ def motion_to_dataframe(
         pos_names += names
         blocks.append(([(s, "position", c) for s in names for c in "xyz"], lp.reshape(n, -1)))
 
+    if anatomical:
+        from .angles import joint_angles
+
+        keep = set(seg_names)
+        anat = {k: v for k, v in joint_angles(skeleton, motion).items()
+                if k[0] in keep or k[0] not in skeleton}
+        if anat:
+            blocks.append(([(k[0], "anatomical", k[1]) for k in anat],
+                           np.stack(list(anat.values()), axis=1)))
     float_cols = [c for cols, _ in blocks for c in cols]
     data = np.concatenate([b for _, b in blocks], axis=1)
     index = pd.Index(frames, name="frame")
@@ -260,6 +279,7 @@ def motion_to_dataframe(
         "translation": "m",
         "position": "m",
         "angle": angle_unit,
+        "anatomical": "deg",
         "residual": "px",
         "flag": "bool",
     }

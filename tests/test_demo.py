@@ -62,8 +62,40 @@ def test_pull_reduces_the_residual(demo):
     assert s["seconds"] < 120
 
 
+def test_demo_writes_the_contact_sheets(demo):
+    out, s = demo
+    for key, name in (("stride_png", "stride.png"), ("overlay_png", "overlay.png")):
+        assert s[key] == str(out / name)
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (out / name).stat().st_size > 50_000  # frames, not an empty canvas
+
+
+def test_first_stride_lands_on_the_annotated_landmarks(demo):
+    # truth: the by-eye Horse-10 annotations of all 15 distinct poses (fauna_nb.data)
+    _, s = demo
+    st = s["stride"]
+    assert len(st["landmark_px"]) == 15
+    assert st["key_frames"] == [0, 10, 20, 29]
+    assert st["key_mean_px"] < 18.0  # measured ~13 px (by-eye labels, blurred frames)
+    assert st["mean_px"] < 40.0  # interpolated between key frames: measured ~31 px
+    # every hoof has its touchdown and lift-off near the annotated ones
+    assert set(st["event_error"]) == {"LF", "RF", "LH", "RH"}
+    assert max(st["event_error"].values()) <= 3
+
+
+def test_first_stride_has_a_stride_table_for_every_hoof(demo):
+    out, s = demo
+    table = pd.read_csv(out / "stride.csv", index_col=[0, 1])
+    assert set(table.index.get_level_values("limb")) == {"LF", "RF", "LH", "RH"}
+    assert s["stride"]["n_strides"] == len(table) >= 4
+    assert np.all((table["duty_factor"] > 0) & (table["duty_factor"] < 1))
+    assert np.all(table["stride_length"] > 0)
+    # anatomical flexion of the fetlock reaches hyperextension (negative) in stance
+    assert min(s["stride"]["ranges"][f"{leg}_fetlock"][0] for leg in ("LF", "RF")) < -30
+
+
 def test_lsq_method_runs(tmp_path):
-    s = run_demo(tmp_path, n_frames=3, method="lsq", progress=False)
+    s = run_demo(tmp_path, n_frames=3, method="lsq", progress=False, stride=False)
     assert s["method"] == "lsq"
     assert s["residual_px"] < s["residual_before_px"]
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "camera_shift_from_stance",
     "invert_similarity",
     "remove_camera_motion",
     "similarity_from_points",
@@ -188,3 +189,52 @@ def world_motion_from_frames(
     T = np.stack(T)
     ref_inv = np.vstack([invert_similarity(T[reference]), [0, 0, 1]])
     return np.stack([(np.vstack([t, [0, 0, 1]]) @ ref_inv)[:2] for t in T])
+
+
+def camera_shift_from_stance(points, contacts) -> np.ndarray:
+    """Image shift of the world from hooves in stance (they stand still on the ground).
+
+    A follow camera keeps the subject in view, so the world slides through the
+    image. A hoof on the ground does not move in the world: its image motion
+    between two frames in which it is in stance is the camera's (with a
+    side-on orthographic camera, a translation). Frames with no hoof in stance
+    on both sides of a step (flight) get the mean shift of the steps that
+    have one.
+
+    Parameters
+    ----------
+    points : array_like, shape (n_frames, n_hooves, 2)
+        Hoof pixels per frame (NaN where unknown).
+    contacts : array_like of bool, shape (n_frames, n_hooves)
+        Stance per frame and hoof.
+
+    Returns
+    -------
+    ndarray, shape (n_frames,  2)
+        Cumulative image shift of the world from frame 0, pixels (frame 0 is
+        zero); the world point at pixel ``p`` in frame 0 is at ``p + shift[f]``
+        in frame ``f``.
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not match, or fewer than 2 frames.
+    """
+    p = np.asarray(points, dtype=float)
+    c = np.asarray(contacts, dtype=bool)
+    if p.ndim != 3 or p.shape[2] != 2 or c.shape != p.shape[:2]:
+        raise ValueError(f"points must be (n, k, 2) and contacts (n, k); got {p.shape} and "
+                         f"{c.shape}")
+    n = p.shape[0]
+    if n < 2:
+        raise ValueError("camera_shift_from_stance needs at least 2 frames")
+    steps = np.full((n - 1, 2), np.nan)
+    for f in range(n - 1):
+        both = c[f] & c[f + 1] & np.all(np.isfinite(p[f]), axis=1) & np.all(
+            np.isfinite(p[f + 1]), axis=1)
+        if both.any():
+            steps[f] = np.mean(p[f + 1, both] - p[f, both], axis=0)
+    ok = np.all(np.isfinite(steps), axis=1)
+    fill = steps[ok].mean(axis=0) if ok.any() else np.zeros(2)
+    steps[~ok] = fill
+    return np.vstack([np.zeros((1, 2)), np.cumsum(steps, axis=0)])

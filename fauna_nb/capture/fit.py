@@ -478,7 +478,7 @@ PROPORTION_GROUPS = {
 
 # prior stiffness (pixels per radian) by segment suffix: the distal digit joints bend only
 # where the image demands it (a foot landmark alone cannot tell pastern from coffin)
-_DISTAL_PRIOR = {"_pastern": 6.0, "_coffin": 4.0}
+_DISTAL_PRIOR = {"_pastern": 30.0, "_coffin": 20.0}
 
 
 _N_SCREENED = 6  # starts per appendage refined after screening by their raw residual
@@ -761,6 +761,14 @@ def _solve(problem: _Problem, cam, pose: Pose, max_nfev: int):
     rot0 = np.array(pose.rotations, dtype=float)
     trans0 = np.array(pose.root_translation, dtype=float)
     theta0 = rot0[problem.segs, 0].copy()
+    # a whole-back bend keeps every joint of its group within its limits from this start
+    for k, idx in enumerate(problem.bends):
+        box = np.array([_x_box(problem.sk, int(i)) for i in idx])
+        n = len(idx)
+        problem.lo_b[k] = min(0.0, n * float(np.max(box[:, 0] - rot0[idx, 0])))
+        problem.hi_b[k] = max(0.0, n * float(np.min(box[:, 1] - rot0[idx, 0])))
+        if problem.hi_b[k] - problem.lo_b[k] < 1e-6:
+            problem.lo_b[k], problem.hi_b[k] = -1e-6, 1e-6
     lo, hi = problem.bounds()
     x0 = problem.pack(cam, rot0, trans0)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)

@@ -23,17 +23,22 @@ Eye                    the camera-side eye (``R_eye`` / ``L_eye`` joint)
 Nearknee / Offknee     centre of the carpus: 3 cm below the ``LF_carpus`` / ``RF_carpus``
                        joint (the antebrachiocarpal joint) along the cannon
 Near/Offfrontfetlock   ``LF_fetlock`` / ``RF_fetlock`` joint (metacarpophalangeal)
-Near/Offfrontfoot      the hoof: midway between toe and heel, 3 cm above the sole
+Near/Offfrontfoot      the hoof: the middle of its ground surface (midway between toe and
+                       heel, 1 cm above the sole)
 Shoulder               point of the shoulder (``<side>F_point_of_shoulder``)
-Midshoulder            the middle of the scapular spine (half-way down the scapula)
-Elbow                  the ``<side>F_elbow`` joint (humeroradial)
-Girth                  the ventral outline of the chest 8 cm behind the elbow
+Midshoulder            midway between the withers and the point of the shoulder, on the
+                       scapula
+Elbow                  point of the elbow (olecranon): 7 cm caudal and 6 cm proximal of the
+                       ``<side>F_elbow`` joint, on the radius/ulna
+Girth                  the ventral outline of the chest 15 cm behind the elbow joint
 Wither                 ``withers`` landmark
-Near/Offhindhock       ``LH_hock`` / ``RH_hock`` joint (tarsocrural)
+Near/Offhindhock       centre of the tarsus, 4 cm below the ``LH_hock`` / ``RH_hock`` joint
+                       (tarsocrural)
 Near/Offhindfetlock    ``LH_fetlock`` / ``RH_fetlock`` joint (metatarsophalangeal)
 Near/Offhindfoot       the hind hoof, as the fore
 Hip                    point of the hip (``<side>_tuber_coxae``)
-Stifle                 the ``<side>H_stifle`` joint (femorotibial)
+Stifle                 front of the stifle (the patella, at the flank): 7 cm cranial of the
+                       distal end of the femur
 Ischium                point of the buttock (``<side>_tuber_ischii``)
 =====================  ==================================================================
 """
@@ -57,8 +62,11 @@ HORSE10_NAMES = (
 )
 
 _KNEE_BELOW = 0.03  # m, carpus centre below the antebrachiocarpal joint
-_FOOT_UP = 0.03  # m, hoof point above the sole
-_GIRTH_BEHIND = 0.08  # m, girth point behind the elbow
+_FOOT_UP = 0.01  # m, hoof point above the sole
+_TARSUS_BELOW = 0.04  # m, tarsus centre below the tarsocrural joint
+_OLECRANON = (0.07, 0.06)  # m, caudal and proximal of the elbow joint
+_PATELLA = 0.07  # m, cranial of the femur's distal end
+_GIRTH_BEHIND = 0.15  # m, girth point behind the elbow joint (behind the olecranon)
 
 
 def _lm(skeleton: Skeleton) -> dict:
@@ -114,9 +122,16 @@ def horse10_points(skeleton: Skeleton, *, camera_side: str = "R") -> dict:
     out["Eye"] = joint(f"{s}_eye")
     out["Wither"] = lm["withers"]
     out["Shoulder"] = lm[f"{s}F_point_of_shoulder"]
-    sc = skeleton[f"{s}F_scapula"]
-    out["Midshoulder"] = [sc.name, [0.0, 0.0, 0.5 * float(sc.length)]]
-    out["Elbow"] = joint(f"{s}F_elbow")
+    def landmark_world(name: str) -> np.ndarray:
+        seg, loc = lm[name]
+        m = world[skeleton.index(seg)]
+        return m[:3, :3] @ np.asarray(loc, float) + m[:3, 3]
+
+    mid = 0.5 * (landmark_world("withers") + landmark_world(f"{s}F_point_of_shoulder"))
+    mid[2] = world[skeleton.index(f"{s}F_scapula"), 2, 3]
+    out["Midshoulder"] = local(f"{s}F_scapula", mid)
+    # limb segments point down: local +y is caudal, -z proximal
+    out["Elbow"] = [f"{s}F_elbow", [0.0, _OLECRANON[0], -_OLECRANON[1]]]
     # girth: the ventral outline of the trunk a little behind the elbow
     elbow = world[skeleton.index(f"{s}F_elbow"), :3, 3]
     thor = [seg for seg in skeleton.segments if seg.group == "thoracic"]
@@ -132,12 +147,13 @@ def horse10_points(skeleton: Skeleton, *, camera_side: str = "R") -> dict:
         p = m[:3, :3] @ (ry * down) + m[:3, 3]
         out["Girth"] = local(t.name, p)
     out["Hip"] = lm[f"{s}_tuber_coxae"]
-    out["Stifle"] = joint(f"{s}H_stifle")
+    fem = skeleton[f"{s}H_hip"]
+    out["Stifle"] = [fem.name, [0.0, -_PATELLA, float(fem.length)]]
     out["Ischium"] = lm[f"{s}_tuber_ischii"]
     for side, word in (("L", "Near"), ("R", "Off")):
         out[f"{word}knee"] = [f"{side}F_carpus", [0.0, 0.0, _KNEE_BELOW]]
         out[f"{word}frontfetlock"] = joint(f"{side}F_fetlock")
-        out[f"{word}hindhock"] = joint(f"{side}H_hock")
+        out[f"{word}hindhock"] = [f"{side}H_hock", [0.0, 0.0, _TARSUS_BELOW]]
         out[f"{word}hindfetlock"] = joint(f"{side}H_fetlock")
         for leg, part in ((f"{side}F", "front"), (f"{side}H", "hind")):
             seg, toe = lm[f"{leg}_toe"]

@@ -81,6 +81,7 @@ from scipy import signal as _signal
 
 __all__ = [
     "QUADRUPED_LIMBS",
+    "StrideWarning",
     "classify_gait",
     "compute_footfall_sequence",
     "compute_limb_phases",
@@ -428,6 +429,30 @@ def _check_events(events) -> pd.DataFrame:
     return events
 
 
+class StrideWarning(UserWarning):
+    """A stride table is empty or lacks limbs, and why."""
+
+
+def _warn_if_no_strides(ev: pd.DataFrame) -> None:
+    """Say why limbs will have no stride (a stride needs two hoof-on events)."""
+    import warnings
+
+    if len(ev) == 0:
+        warnings.warn("compute_stride_table: no hoof events at all, so the table is empty. "
+                      "Check that the hooves come near the ground (detect_hoof_events's "
+                      "max_contact_height, the ground level) and that the clip holds at "
+                      "least one full stride.", StrideWarning, stacklevel=3)
+        return
+    ons = ev[ev["event"] == "on"].groupby("limb").size()
+    short = sorted(str(lb) for lb in ev["limb"].unique() if int(ons.get(lb, 0)) < 2)
+    if short:
+        counts = {lb: int(ons.get(lb, 0)) for lb in short}
+        warnings.warn(f"compute_stride_table: limbs {short} have fewer than two hoof-on events "
+                      f"({counts}), so they have no stride: a stride runs from one touchdown "
+                      "to the next; track a longer clip (or loop a periodic one).",
+                      StrideWarning, stacklevel=3)
+
+
 def compute_stride_table(events: pd.DataFrame, fs: float | None = None, *,
                          direction=None) -> pd.DataFrame:
     """One row per stride of each limb.
@@ -450,9 +475,16 @@ def compute_stride_table(events: pd.DataFrame, fs: float | None = None, *,
         ``stance`` (s), ``swing`` (s), ``duty_factor``, ``stride_length`` (m),
         ``speed`` (m/s). ``off_frame`` and what depends on it are NaN when
         no foot-off falls inside the stride.
+
+    Warns
+    -----
+    StrideWarning
+        When there are no events, or limbs with fewer than two hoof-on
+        events (which then have no row), saying which and why.
     """
     ev = _check_events(events)
     fs = _fs_from(ev, fs)
+    _warn_if_no_strides(ev)
     u = None if direction is None else np.asarray(direction, dtype=float).reshape(3)
     if u is not None:
         u = u / np.linalg.norm(u)

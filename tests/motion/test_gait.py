@@ -191,3 +191,19 @@ def test_normalize_cycles_and_range_of_motion():
     assert (rom["percent_at_max"] == 25).all() and (rom["percent_at_min"] == 75).all()
     with pytest.raises(ValueError, match="two cycle"):
         normalize_cycles(df, [3.0])
+
+
+def test_stride_table_is_never_silently_empty():
+    from fauna_nb.motion.gait import StrideWarning
+
+    empty = pd.DataFrame({"limb": [], "event": [], "frame": [], "time": []})
+    empty.attrs["fps"] = 30.0
+    with pytest.warns(StrideWarning, match="no hoof events"):
+        assert len(compute_stride_table(empty)) == 0
+    one = pd.DataFrame({"limb": ["LF", "LF", "RH", "RH", "RH"],
+                        "event": ["on", "off", "on", "off", "on"],
+                        "frame": [2.0, 8.0, 1.0, 6.0, 21.0], "time": [0.0] * 5})
+    one.attrs["fps"] = 30.0
+    with pytest.warns(StrideWarning, match=r"\['LF'\]"):
+        st = compute_stride_table(one)
+    assert list(st.index.get_level_values("limb")) == ["RH"]

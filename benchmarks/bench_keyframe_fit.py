@@ -1,0 +1,130 @@
+"""Key-frame fit from clicked landmarks on real footage: today's fit vs fit_keyframe.
+
+Truth: the by-eye Horse-10 annotations bundled in ``fauna_nb/data`` (the 15
+distinct poses of the race horse's first stride and the 12 photographs of the
+gallop plate). Baseline, measured in the same run: the two-stage fit the demo
+used before (``fit_camera`` on the trunk points, then ``fit_pose``, alternated
+three times). New: :func:`fauna_nb.capture.fit.fit_keyframe` (several starts,
+camera and pose together), without and with fitted proportions. Held-out:
+the same fit with the elbow, stifle, near knee and off hind hock withheld; the
+withheld points' distance to their labels in % of the body length (label
+distance Shoulder to Ischium).
+
+Run: ``python benchmarks/bench_keyframe_fit.py [--sheets DIR]`` (a few minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+WITHHELD = ("Elbow", "Stifle", "Nearknee", "Offhindhock")
+
+
+def _clips():
+    from fauna_nb import data
+
+    rh = data.race_horse_landmarks()
+    video = data.race_horse()
+    yield ("race horse", [video[int(f)] for f in rh.frame_labels], rh, [int(f) for f in
+                                                                         rh.frame_labels])
+    gp = data.gallop_plate_landmarks()
+    frames = data.gallop_plate_frames()
+    yield ("gallop plate", [frames[k] for k in range(len(frames))], gp,
+           list(range(len(frames))))
+
+
+def _targets(tr, k):
+    return {n: tr.points[k, j] for j, n in enumerate(tr.bodyparts)
+            if np.all(np.isfinite(tr.points[k, j]))}
+
+
+def _baseline(sk, t):
+    from fauna_nb.capture.fit import fit_camera, fit_pose, target_residuals
+    from fauna_nb.model.motion import Pose
+
+    cam_names = [n for n in ("Wither", "Hip", "Ischium", "Shoulder", "Girth") if n in t]
+    pose = Pose.rest(sk)
+    cam = fit_camera(sk, pose, {n: t[n] for n in cam_names})
+    for _ in range(2):
+        pose = fit_pose(sk, pose, cam, t)
+        cam = fit_camera(sk, pose, {n: t[n] for n in cam_names})
+    pose = fit_pose(sk, pose, cam, t)
+    return float(np.mean(list(target_residuals(sk, pose, cam, t).values())))
+
+
+def main(argv=None):
+    from fauna_nb.capture.fit import fit_keyframe, target_residuals
+    from fauna_nb.capture.landmark_maps import with_keypoint_landmarks
+    from fauna_nb.demo import build_skeleton
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sheets", default=None, help="folder for PNG contact sheets")
+    ap.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
+    args = ap.parse_args(argv)
+    sk = with_keypoint_landmarks(build_skeleton())
+    rows = []
+    for clip, images, tr, labels in _clips():
+        n = len(labels) if args.frames is None else min(args.frames, len(labels))
+        fits = []
+        for k in range(n):
+            t = _targets(tr, k)
+            t0 = time.perf_counter()
+            base = _baseline(sk, t)
+            t1 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                new = fit_keyframe(sk, t, warn_px=None)
+                t2 = time.perf_counter()
+                prop = fit_keyframe(sk, t, proportions=True, warn_px=None)
+                given = {n: xy for n, xy in t.items() if n not in WITHHELD}
+                held = fit_keyframe(sk, given, warn_px=None)
+            body = float(np.linalg.norm(np.subtract(t["Shoulder"], t["Ischium"])))
+            hres = target_residuals(held.skeleton, held.pose, held.camera,
+                                    {n: t[n] for n in WITHHELD if n in t})
+            worst = max(hres.values()) / body * 100.0
+            rows.append((clip, labels[k], len(t), base, new.mean_px, prop.mean_px,
+                         np.mean(list(hres.values())) / body * 100.0, worst, t1 - t0, t2 - t1))
+            fits.append((images[k], prop, t))
+            print(f"{clip:12s} {labels[k]:3d} {len(t):2d} lm  today {base:6.2f}  "
+                  f"fit_keyframe {new.mean_px:6.2f}  +proportions {prop.mean_px:6.2f}  "
+                  f"held-out mean {rows[-1][6]:5.1f} % worst {worst:5.1f} % body  "
+                  f"({t1 - t0:4.1f} s / {t2 - t1:4.1f} s)", flush=True)
+        if args.sheets:
+            path = f"{args.sheets}/keyframe_fit_{clip.replace(' ', '_')}.png"
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            from fauna_nb.capture.overlay import draw_overlay
+
+            ncols = 4
+            nrows = (len(fits) + ncols - 1) // ncols
+            h, w = fits[0][0].shape[:2]
+            fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 4 * h / w * nrows),
+                                     squeeze=False)
+            for ax, (img, f, t), lab in zip(axes.ravel(), fits, labels, strict=False):
+                draw_overlay(ax, img, skeleton=f.skeleton, pose=f.pose, camera=f.camera,
+                             truth=t, title=f"{lab}: {f.mean_px:.1f} px")
+            for ax in axes.ravel()[len(fits):]:
+                ax.axis("off")
+            fig.tight_layout()
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            print("wrote", path)
+    print()
+    print("| clip | frames | today (px) | fit_keyframe (px) | + proportions (px) | "
+          "held-out mean / worst (% body) |")
+    print("|---|---|---|---|---|---|")
+    for clip in dict.fromkeys(r[0] for r in rows):
+        r = np.array([x[3:8] for x in rows if x[0] == clip], dtype=float)
+        print(f"| {clip} | {len(r)} | {r[:, 0].mean():.2f} | {r[:, 1].mean():.2f} | "
+              f"{r[:, 2].mean():.2f} | {r[:, 3].mean():.1f} / {r[:, 4].max():.1f} |")
+
+
+if __name__ == "__main__":
+    main()

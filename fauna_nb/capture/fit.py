@@ -669,8 +669,9 @@ def _scaled_skeleton(skeleton: Skeleton, factors: Mapping[str, float]) -> Skelet
 class _Problem:
     """Camera + trunk + appendage angles packed in one parameter vector."""
 
-    def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True):
+    def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True, image=None):
         self.sk = skeleton
+        self.image = image  # (OutsideTerm, weight) or None
         self.tg = tg
         self.px = np.array([t.pixel for t in tg])
         self.fit_cam = fit_cam
@@ -751,8 +752,11 @@ class _Problem:
         d = cam.project(_world_points(self.sk, (rot, trans), self.tg)) - self.px
         nb = len(self.bends)
         bend = x[len(x) - nb:] if nb else np.zeros(0)
-        return np.concatenate([d.ravel(), self.prior * (rot[self.segs, 0] - theta0),
-                               _BEND_PRIOR * bend])
+        parts = [d.ravel(), self.prior * (rot[self.segs, 0] - theta0), _BEND_PRIOR * bend]
+        if self.image is not None:
+            term, weight = self.image
+            parts.append(weight * term.residuals(self.sk, (rot, trans), cam))
+        return np.concatenate(parts)
 
 
 def _solve(problem: _Problem, cam, pose: Pose, max_nfev: int):
@@ -808,6 +812,13 @@ def _fit_proportions(skeleton, pose, camera, targets, factors, stiffness, bounds
     cam = OrthographicCamera(scale=float(np.exp(res.x[0])), cx=float(res.x[1]),
                              cy=float(res.x[2]))
     return f, cam
+
+
+def _samples(skeleton):
+    from .image_evidence import OutsideTerm
+
+    t = OutsideTerm.from_image(skeleton, np.zeros((2, 2), np.uint8), mask=np.ones((2, 2), bool))
+    return t.segments, t.along
 
 
 def _appendage_groups(skeleton, tg, trunk_idx, fixed):
@@ -882,6 +893,9 @@ def fit_keyframe(
     proportion_stiffness: float = 40.0,
     proportion_bounds: tuple[float, float] = (0.8, 1.25),
     warn_px: float | None = 5.0,
+    image=None,
+    image_weight: float = 0.3,
+    ground_y: int | None = None,
 ) -> KeyframeFit:
     """Fit the camera, the pose (and optionally the proportions) to clicked landmarks.
 
@@ -935,6 +949,15 @@ def fit_keyframe(
     warn_px : float or None
         Warn (:class:`FitWarning`) naming the landmarks left further than this
         many pixels from their clicks; None never warns.
+    image : ndarray, optional
+        The frame (dark animal on a light background). Adds the image
+        evidence of :class:`fauna_nb.capture.image_evidence.OutsideTerm` to
+        the joint solve: sample points on the limb, neck and head bone axes
+        are pulled into the animal's silhouette.
+    image_weight : float
+        Weight of that term (per pixel outside, against a landmark pixel).
+    ground_y : int, optional
+        Image rows from this one down are background for the silhouette.
 
     Returns
     -------
@@ -1026,7 +1049,15 @@ def fit_keyframe(
         chosen[sk0.segments[first_seg].name] = best[1]
     p = Pose(rot, trans)
     # ---- 3. everything at once (camera, trunk, back, appendages) from there
-    cam, p, _ = _solve(_Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera), cam, p, 300)
+    img_term = None
+    if image is not None:
+        from .image_evidence import OutsideTerm
+
+        if not (np.isfinite(image_weight) and image_weight >= 0):
+            raise ValueError(f"image_weight must be a finite number >= 0, got {image_weight!r}")
+        img_term = (OutsideTerm.from_image(sk0, image, ground_y=ground_y), float(image_weight))
+    cam, p, _ = _solve(_Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera, image=img_term),
+                       cam, p, 300)
     win = ", ".join(f"{k}: {v}" for k, v in chosen.items()) or "rest"
     sk = sk0
     factors = {g: 1.0 for g in PROPORTION_GROUPS}
@@ -1036,8 +1067,12 @@ def fit_keyframe(
             fac, cam = _fit_proportions(sk0, p, cam, targets, fac, proportion_stiffness,
                                         proportion_bounds)
             sk = _scaled_skeleton(sk0, fac)
+            if img_term is not None:
+                from .image_evidence import OutsideTerm
+
+                img_term = (OutsideTerm(img_term[0].distance, *_samples(sk)), img_term[1])
             cam, p, _ = _solve(_Problem(sk, resolve_targets(sk, targets), trunk_idx, fixed,
-                                        prior, fit_camera), cam, p, 400)
+                                        prior, fit_camera, image=img_term), cam, p, 400)
         factors.update(fac)
     if limits:
         table = [s.limits for s in sk.segments]

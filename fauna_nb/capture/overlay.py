@@ -254,8 +254,8 @@ def contact_sheet(
     nrows = (n + ncols - 1) // ncols
     h, w = np.asarray(images[0]).shape[:2]
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel_width * ncols,
-                                                     panel_width * ncols * h / w / ncols * nrows
-                                                     + (0.4 if suptitle else 0.1)),
+                                                     (panel_width * h / w + 0.25) * nrows
+                                                     + (0.3 if suptitle else 0.0)),
                              squeeze=False)
     for k, ax in enumerate(axes.ravel()):
         if k >= n:
@@ -266,8 +266,10 @@ def contact_sheet(
                      keypoints=keypoints[k], truth=truth[k], title=titles[k])
     if suptitle:
         fig.suptitle(suptitle, fontsize=10)
-    fig.subplots_adjust(left=0.005, right=0.995, bottom=0.005,
-                        top=0.95 if suptitle else 0.99, wspace=0.02, hspace=0.12)
+    height = fig.get_size_inches()[1]
+    top = 1.0 - (0.55 if suptitle else 0.25) / height  # room for the titles, in inches
+    fig.subplots_adjust(left=0.005, right=0.995, bottom=0.005, top=top, wspace=0.02,
+                        hspace=0.25 / (height / nrows))
     if path is None:
         return fig
     from pathlib import Path

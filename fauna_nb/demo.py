@@ -318,6 +318,28 @@ def _cyclic_events(c: np.ndarray) -> tuple[list[int], list[int]]:
     return (np.flatnonzero(c & ~prev).tolist(), np.flatnonzero(~c & prev).tolist())
 
 
+def _drop_short_stances(c: np.ndarray, min_len: int) -> np.ndarray:
+    """A periodic contact sequence without stance runs shorter than ``min_len``."""
+    c = np.asarray(c, dtype=bool).copy()
+    n = len(c)
+    if c.all() or not c.any():
+        return c
+    start = int(np.flatnonzero(~c)[0])  # rotate so that the sequence starts in swing
+    r = np.roll(c, -start)
+    i = 0
+    while i < n:
+        if r[i]:
+            j = i
+            while j < n and r[j]:
+                j += 1
+            if j - i < min_len:
+                r[i:j] = False
+            i = j
+        else:
+            i += 1
+    return np.roll(r, start)
+
+
 def _cyclic_gap(a: list[int], b: list[int], n: int) -> float:
     """Largest distance from an event in ``a`` to its nearest in ``b`` (cyclic), or inf."""
     if not a and not b:
@@ -342,7 +364,8 @@ def landmark_stride(out_dir=None, *, every: int = 4, proportions: bool = True,
     over the distinct-pose index). Everything is then compared with the
     annotations of every distinct pose: landmark distance, joints at their
     limits, hoof contacts (a hoof is down when its sole projects within
-    ``contact_px`` of the ground line) against the annotated ones, and a
+    ``contact_px`` of the ground line in at least two consecutive distinct
+    poses) against the annotated ones, and a
     stride table (stride length and speed from the camera shift measured by
     the hooves in stance, :func:`fauna_nb.capture.camera_motion.camera_shift_from_stance`).
 
@@ -443,7 +466,8 @@ def landmark_stride(out_dir=None, *, every: int = 4, proportions: bool = True,
         low = np.array([max(c.project(np.asarray(d[f"{leg}_toe"])[None])[0, 1],
                             c.project(np.asarray(d[f"{leg}_heel"])[None])[0, 1])
                         for c, d in zip(cams, lp, strict=True)])
-        contacts[leg] = low >= ground - 4.0 - contact_px
+        # a stance shorter than two photographs is flicker of the interpolated hoof height
+        contacts[leg] = _drop_short_stances(low >= ground - 4.0 - contact_px, 2)
         annotated[leg] = truth_contacts.loc[labels, name].to_numpy().astype(bool)
         a_on, a_off = _cyclic_events(annotated[leg])
         m_on, m_off = _cyclic_events(contacts[leg])

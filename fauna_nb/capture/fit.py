@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -558,9 +559,8 @@ def mirror_pose(skeleton: Skeleton, pose: Pose) -> Pose:
 
 
 def _library_path():
-    from fauna_nb.data import data_dir
-
-    return data_dir() / "gait_poses.json"
+    # generated from this layer's synthetic gaits, so it ships beside this module
+    return Path(__file__).resolve().parent / "gait_poses.json"
 
 
 def build_pose_library(skeleton: Skeleton | None = None, *,
@@ -617,7 +617,7 @@ def starting_poses(skeleton: Skeleton, *, gaits: Sequence[str] | None = None,
         Add every gait pose with the left and right legs swapped (:func:`mirror_pose`).
     library : mapping, optional
         Poses as returned by :func:`build_pose_library`; default the bundled
-        ``fauna_nb/data/gait_poses.json`` (the synthetic library sampled at 4
+        ``fauna_nb/capture/gait_poses.json`` (the synthetic library sampled at 4
         phases of each gait's stride).
 
     Returns

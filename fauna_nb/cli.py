@@ -187,6 +187,71 @@ def _run_demo(args) -> int:
     return 0
 
 
+def _add_batch(sub) -> None:
+    p = sub.add_parser(
+        "batch",
+        help="run every clip of a manifest on Dask (or in-process shards)",
+        description=(
+            "Each manifest row is a clip (a project file, or keypoints + model [+ video]); "
+            "each is tracked, pulled and analysed for gait into DIR/items/<id>/, written "
+            "atomically; the strides of all clips go to DIR/cohort.parquet. Items whose "
+            "outputs are complete and whose inputs and settings are unchanged are skipped."
+        ),
+    )
+    p.add_argument("manifest", help="manifest CSV (see docs/batch.md)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--workers", type=int,
+                   help="local cluster: worker processes (default: the cores available)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://HOST:8786 (default: start a "
+                        "local cluster)")
+    p.add_argument("--shard", metavar="I/N",
+                   help="run only shard I of N (0 <= I < N; 'slurm' reads the job array's "
+                        "task id and count), in this process: for plain job arrays")
+    p.add_argument("--no-dask", action="store_true", help="run the items in this process")
+    p.add_argument("--retries", type=int, default=1,
+                   help="further attempts for a failing item (default 1)")
+    p.add_argument("--worker-deaths", type=int, default=3,
+                   help="local cluster: workers that may die under one item (default 3)")
+    p.add_argument("--force", action="store_true", help="recompute items that are current")
+    p.add_argument("--collect", action="store_true",
+                   help="only gather the cohort table from finished items (after shards)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.set_defaults(func=_run_batch)
+
+
+def _run_batch(args) -> int:
+    from fauna_nb.batch import ManifestError, collect, read_manifest, run_batch
+
+    try:
+        items = read_manifest(args.manifest)
+    except (ManifestError, FileNotFoundError) as exc:
+        print(f"fauna-nb batch: {exc}", file=sys.stderr)
+        return 2
+    if args.collect:
+        cohort = collect(items, args.out)
+        missing = cohort.attrs.get("missing", [])
+        print(f"cohort of {len(items) - len(missing)} items ({len(cohort)} strides) in "
+              f"{args.out}/cohort.parquet" + (f"; not finished: {missing}" if missing else ""))
+        return 1 if missing else 0
+    try:
+        result = run_batch(items, args.out, scheduler=args.scheduler, workers=args.workers,
+                           dask=not args.no_dask, shard=args.shard, retries=args.retries,
+                           worker_deaths=args.worker_deaths, force=args.force,
+                           progress=not args.quiet)
+    except ValueError as exc:
+        print(f"fauna-nb batch: {exc}", file=sys.stderr)
+        return 2
+    c = result.counts
+    if not args.quiet:
+        print(f"fauna-nb batch: {c['done']} done, {c['skipped']} skipped (current), "
+              f"{c['failed']} failed in {result.seconds:.1f} s; outputs in {args.out}")
+    for r in result.failed:
+        print(f"  FAILED {r['id']} (row {r['row']}, {r.get('attempts')} attempts): "
+              f"{r['error']}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fauna-nb``."""
     parser = argparse.ArgumentParser(
@@ -196,6 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_pull(sub)
     _add_demo(sub)
+    _add_batch(sub)
     return parser
 
 

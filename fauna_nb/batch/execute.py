@@ -187,7 +187,7 @@ def _run_dask(items, out, *, scheduler, workers, worker_deaths, retries, force, 
             display(dask_progress(list(futures), notebook=True, multi=False))
         results: list = [None] * len(items)
         with _bar(len(items), progress and not notebook, "fauna-nb batch") as bar:
-            for fut in as_completed(list(futures)):
+            for fut in as_completed(list(futures), loop=client.loop):
                 k = futures[fut]
                 try:
                     results[k] = fut.result()

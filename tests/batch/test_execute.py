@@ -1,0 +1,121 @@
+"""A 2-worker LocalCluster on 11 items: one fails on purpose, one's worker is killed mid-item.
+
+The killed item's worker process is ended with SIGKILL from inside the item,
+on its first attempt only (a marker file says it happened), after all its
+outputs were written into its temporary folder and before the completion
+marker: Dask runs it again on a live worker, and its outputs come out complete
+and identical (content digests, reports without timings) to those of a clean
+in-process run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+
+import cloudpickle
+import pytest
+
+from fauna_nb.batch import MARKER, OUTPUTS, local_cluster, read_manifest, run_batch
+
+pytest.importorskip("distributed")
+
+# the hook runs on the workers, which cannot import this test module: send it by value
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+KILLED = "trot-3"
+
+
+def _kill_once(item, stage, attempt, folder, *, marker):
+    if item.id == KILLED and stage == "written" and not Path(marker).exists():
+        Path(marker).write_text(json.dumps({"pid": os.getpid(), "tmp": str(folder)}))
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+class KillOnce:
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __call__(self, item, stage, attempt, folder):
+        _kill_once(item, stage, attempt, folder, marker=self.marker)
+
+
+def _add_broken_row(cohort: Path) -> None:
+    """A keypoint file whose bodyparts are no segment of the model: fails every attempt."""
+    (cohort / "clips" / "broken.csv").write_text(
+        "scorer,s,s,s\nbodyparts,nose,nose,nose\ncoords,x,y,likelihood\n0,1,2,1\n1,1,2,1\n")
+    text = (cohort / "manifest.csv").read_text().splitlines()
+    header = text[0].split(",")
+    row = dict.fromkeys(header, "")
+    row.update(id="broken", keypoints="clips/broken.csv", model="clips/trot-0_model.bvh",
+               camera="ortho", scale="150", center_x="0", center_y="0", gait="trot")
+    text.insert(3, ",".join(row[h] for h in header))
+    (cohort / "manifest.csv").write_text("\n".join(text) + "\n")
+
+
+def _outputs(out: Path, item_id: str) -> dict:
+    """Size and content digest of every output but the report (which holds timings)."""
+    outputs = json.loads((out / "items" / item_id / MARKER).read_text())["outputs"]
+    assert set(outputs) >= set(OUTPUTS)
+    outputs.pop("report.json")
+    return outputs
+
+
+def _report(out: Path, item_id: str) -> dict:
+    doc = json.loads((out / "items" / item_id / "report.json").read_text())
+    for k in ("timings_s", "seconds", "attempt"):
+        doc.pop(k)
+    return doc
+
+
+def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
+    _add_broken_row(cohort)
+    items = read_manifest(cohort / "manifest.csv")
+    assert len(items) == 11
+    marker = tmp_path / "killed.json"
+    out = tmp_path / "dask"
+    with local_cluster(2, worker_deaths=2) as cluster:
+        result = run_batch(items, out, scheduler=cluster, retries=1, hook=KillOnce(marker),
+                           progress=False)
+        # a rerun recomputes only the failed item
+        again = run_batch(items, out, scheduler=cluster, retries=0, progress=False)
+    assert again.counts == {"done": 0, "skipped": 10, "failed": 1}
+    assert result.info["workers"] == 2
+    by_id = {r["id"]: r for r in result.results}
+    # the broken item is reported with its error after 1 + 1 attempts; the others finish
+    assert by_id["broken"]["status"] == "failed"
+    assert by_id["broken"]["attempts"] == 2
+    assert "no bodypart" in by_id["broken"]["error"]
+    assert len(by_id["broken"]["errors"]) == 2
+    assert "Traceback" in by_id["broken"]["errors"][0]["traceback"]
+    assert result.counts == {"done": 10, "skipped": 0, "failed": 1}
+    # the killed item: its worker died on the first attempt, and it ran again elsewhere
+    killed = json.loads(marker.read_text())
+    assert by_id[KILLED]["status"] == "done"
+    assert by_id[KILLED]["worker"].split(":")[1] != str(killed["pid"])
+    assert not Path(killed["tmp"]).exists()  # its temporary folder was cleaned
+    leftovers = [p.name for p in (out / "items").iterdir() if p.name.startswith(".")]
+    assert leftovers == []
+    assert sorted(p.name for p in (out / "items").iterdir()) == sorted(
+        it.id for it in items if it.id != "broken")
+    # the cohort holds the strides of the 10 finished items, with their manifest columns
+    cohort_table = result.cohort
+    assert sorted(cohort_table["item"].unique()) == sorted(by_id.keys() - {"broken"})
+    assert set(cohort_table["gait"]) == {"trot"}
+    assert cohort_table["clip"].dtype.kind in "if"
+    assert (out / "cohort.parquet").is_file()
+    summary = json.loads((out / "batch_summary.json").read_text())
+    assert summary["counts"]["failed"] == 1
+
+    # a clean in-process run gives the same outputs, byte for byte (project files: content)
+    clean = tmp_path / "clean"
+    ref = run_batch(items, clean, dask=False, retries=0, progress=False)
+    assert ref.counts == {"done": 10, "skipped": 0, "failed": 1}
+    for it in items:
+        if it.id == "broken":
+            continue
+        assert _outputs(out, it.id) == _outputs(clean, it.id), it.id
+        assert _report(out, it.id) == _report(clean, it.id), it.id

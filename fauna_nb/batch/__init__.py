@@ -11,7 +11,7 @@ See ``docs/batch.md``. Nothing below this layer knows about Dask.
 """
 
 from .cohort import gather_cohort, write_cohort
-from .execute import WORKER_ENV, BatchResult, collect, local_cluster, run_batch
+from .execute import WORKER_ENV, BatchResult, collect, local_cluster, run_batch, slurm_cluster
 from .manifest import SETTINGS, BatchItem, ManifestError, parse_shard, read_manifest, shard_items
 from .pipeline import OUTPUTS, hoof_trajectories, process_item
 from .runner import run_item
@@ -37,5 +37,6 @@ __all__ = [
     "run_batch",
     "run_item",
     "shard_items",
+    "slurm_cluster",
     "write_cohort",
 ]

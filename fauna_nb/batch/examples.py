@@ -2,8 +2,9 @@
 
 :func:`synthetic_cohort` renders procedural horse gaits
 (:func:`fauna_nb.capture.synthetic.horse_gait`) into what a lab would have:
-per clip, a DeepLabCut keypoint file (the joints seen by an orthographic side
-camera, optionally with pixel noise), a BVH model posed as in the clip's first
+per clip, a DeepLabCut keypoint file (the joints and the toes seen by an
+orthographic side camera, optionally with pixel noise; the toes are mapped to
+the BVH model's hoof end sites), a BVH model posed as in the clip's first
 frame and, optionally, a rendered video; and writes the manifest. Each gait is
 built once (its inverse kinematics is the slow part) and cut into clips that
 start ``shift`` frames apart.
@@ -87,12 +88,12 @@ def synthetic_cohort(
     Returns
     -------
     pathlib.Path
-        The manifest. Columns: ``id, keypoints, model, [video], camera, scale,
+        The manifest. Columns: ``id, keypoints, model, [video], map, camera, scale,
         center_x, center_y, fps`` and the cohort columns ``horse, gait, clip,
         noise_px``.
     """
     from fauna_nb.capture import OrthographicCamera
-    from fauna_nb.capture.synthetic import horse_gait, toy_horse
+    from fauna_nb.capture.synthetic import LIMBS, horse_gait, toy_horse
     from fauna_nb.io.bvh import write_bvh
     from fauna_nb.io.dlc import project_to_dlc, write_dlc
     from fauna_nb.model import Motion
@@ -120,11 +121,14 @@ def synthetic_cohort(
             name = f"{gait}-{c}"
             model = write_bvh(clip_dir / f"{name}_model.bvh", g.skeleton,
                               Motion(m.rotations[:1], m.root_translation[:1], float(fps)))
-            tracks = project_to_dlc(g.skeleton, m, cam)
-            pts = tracks.points
+            joints = project_to_dlc(g.skeleton, m, cam)
+            toes = project_to_dlc(g.skeleton, m, cam, points="landmarks",
+                                  names=[f"{limb}_toe" for limb in LIMBS])
+            bodyparts = joints.bodyparts + toes.bodyparts
+            pts = np.concatenate([joints.points, toes.points], axis=1)
             if noise_px > 0:
                 pts = pts + rng.normal(0.0, float(noise_px), pts.shape)
-            kp = write_dlc(clip_dir / f"{name}_keypoints.csv", pts, tracks.bodyparts)
+            kp = write_dlc(clip_dir / f"{name}_keypoints.csv", pts, bodyparts)
             row = {"id": name, "keypoints": f"clips/{kp.name}", "model": f"clips/{model.name}"}
             if video:
                 from fauna_nb.capture import render_frames, write_video
@@ -132,6 +136,8 @@ def synthetic_cohort(
                 frames, _, _ = render_frames(g.skeleton, m, cam, size=(width, height))
                 write_video(clip_dir / f"{name}.mp4", frames, fps=float(fps))
                 row["video"] = f"clips/{name}.mp4"
+            # the toes are the tips of the hooves: the end sites of the BVH model
+            row["map"] = ";".join(f"{limb}_toe={limb}_coffin_end" for limb in LIMBS)
             row.update(camera="ortho", scale=repr(float(scale)), center_x=repr(cam.cx),
                        center_y=repr(cam.cy), fps=repr(float(fps)),
                        horse=f"{skeleton}-{seed}", gait=gait, clip=c, noise_px=noise_px)

@@ -26,7 +26,7 @@ from .cohort import gather_cohort, write_cohort
 from .manifest import BatchItem, read_manifest, shard_items
 from .runner import run_item
 
-__all__ = ["BatchResult", "WORKER_ENV", "local_cluster", "run_batch"]
+__all__ = ["BatchResult", "WORKER_ENV", "collect", "local_cluster", "run_batch", "slurm_cluster"]
 
 #: Environment of workers started here: one BLAS / OpenMP / numba thread each.
 WORKER_ENV = {
@@ -100,19 +100,52 @@ def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwa
 
     ``n_workers`` worker processes (default: the cores this process may use),
     one thread each, their BLAS, OpenMP and numba pools pinned to one thread
-    (:data:`WORKER_ENV`), no dashboard, and a task may be on ``worker_deaths``
-    workers that die before it is reported as failed.
+    (:data:`WORKER_ENV`), the dashboard (if bokeh is installed) on a free port,
+    and a task may be on ``worker_deaths`` workers that die before it is
+    reported as failed.
     """
     from distributed import LocalCluster
 
     n = int(n_workers) if n_workers else _n_cores()
     if n < 1:
         raise ValueError(f"n_workers must be >= 1, got {n_workers!r}")
-    opts = dict(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    opts = dict(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                 silence_logs=logging.ERROR, env=dict(WORKER_ENV),
                 scheduler_kwargs={"allowed_failures": int(worker_deaths)})
     opts.update(kwargs)
     return LocalCluster(**opts)
+
+
+def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
+    """A ``dask_jobqueue.SLURMCluster`` of one-thread workers for batch items.
+
+    Each Slurm job is one worker process with one thread (``cores=1,
+    processes=1``), its BLAS, OpenMP and numba pools pinned (:data:`WORKER_ENV`
+    exported in the job script, after the ``setup`` lines, e.g. activating the
+    environment). Its scheduler (in this process) lets a task outlive
+    ``worker_deaths`` dead workers (e.g. jobs pre-empted or killed for memory).
+    Scale it with ``cluster.scale(jobs=N)`` or ``cluster.adapt(maximum_jobs=N)``
+    and pass it as ``run_batch(..., scheduler=cluster)``.
+
+    Parameters
+    ----------
+    worker_deaths : int
+    setup : sequence of str
+        Shell lines run before the worker starts.
+    **kwargs
+        Passed to ``SLURMCluster`` (``queue``, ``account``, ``memory``,
+        ``walltime``, ``job_extra_directives`` ...; ``memory`` defaults to
+        ``"4GB"``).
+    """
+    import dask
+    from dask_jobqueue import SLURMCluster
+
+    opts = dict(cores=1, processes=1, memory="4GB")
+    opts.update(kwargs)
+    prologue = list(setup) + [f"export {k}={v}" for k, v in WORKER_ENV.items()]
+    opts["job_script_prologue"] = list(opts.get("job_script_prologue") or []) + prologue
+    with dask.config.set({"distributed.scheduler.allowed-failures": int(worker_deaths)}):
+        return SLURMCluster(**opts)
 
 
 def _connect(scheduler, workers, worker_deaths):

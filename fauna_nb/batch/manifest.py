@@ -88,6 +88,20 @@ def _unit_float(text: str) -> float:
     return v
 
 
+def _mapping(text: str) -> dict:
+    out = {}
+    for pair in text.split(";"):
+        if not pair.strip():
+            continue
+        if pair.count("=") != 1:
+            raise ValueError
+        a, b = (x.strip() for x in pair.split("="))
+        if not a or not b or a in out:
+            raise ValueError
+        out[a] = b
+    return out
+
+
 def _choice(options):
     def parse(text: str) -> str:
         if text not in options:
@@ -109,6 +123,9 @@ SETTINGS: dict[str, tuple] = {
                     "first frame worked on (default 0)"),
     "anchor_frame": (_nonneg_int, "a non-negative integer",
                      "keypoint items: frame of the anchors (default first_frame)"),
+    "map": (_mapping, "'PART=SEGMENT;PART=SEGMENT...'",
+            "keypoint items: anchor bodypart PART to SEGMENT (default: the segment of the "
+            "same name)"),
     "likelihood": (_unit_float, "a number in 0..1",
                    "keypoint items: keypoints below this likelihood are missing (default 0.6)"),
     "camera": (_choice(_CAMERAS), "'ortho' or 'perspective'",
@@ -291,7 +308,7 @@ def read_manifest(path, *, check_files: bool = True) -> list[BatchItem]:
                     )
         if kind == "project":
             for col in ("camera", "scale", "center_x", "center_y", "focal", "distance",
-                        "anchor_frame", "likelihood", "bvh_scale"):
+                        "anchor_frame", "likelihood", "bvh_scale", "map"):
                 if col in settings:
                     row_errors.append(f"{_where(p, line, col)}: not a setting of project rows "
                                       "(the project file holds its camera and model)")

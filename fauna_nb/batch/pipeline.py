@@ -10,15 +10,18 @@ the report. Two kinds of item (see :mod:`fauna_nb.batch.manifest`):
   its start, contours without anchors are anchored in that key frame to the
   whole model, and the model is pulled in every other frame of the window.
 * **keypoints**: the DeepLabCut tracks are the tracking; each bodypart is
-  anchored, in the anchor frame, to the model segment of the same name (the
-  rule of ``fauna-nb pull``), and the model is pulled frame by frame, each
-  frame starting from its pulled neighbour. The keypoint pull below is a
+  anchored, in the anchor frame, to the model segment of the same name or the
+  one the ``map`` setting gives (the rule of ``fauna-nb pull``), and the
+  model is pulled frame by frame, each frame starting from its pulled
+  neighbour. The keypoint pull below is a
   private adapter of the command line's ``pull`` for use without the CLI.
 
 Gait: hoof trajectories are the skeleton's ``<limb>_toe`` landmarks when it
 has them, else the distal end of the ``<limb>_coffin`` segment (or its BVH end
 site); :func:`fauna_nb.motion.detect_hoof_events` and
-:func:`fauna_nb.motion.compute_stride_table` do the rest. Skeletons without
+:func:`fauna_nb.motion.compute_stride_table` do the rest, in the image plane
+(world X-Y: the depth of a monocular pull is poorly determined, and its drift
+would break stances into pieces; ``z`` of the events is 0). Skeletons without
 equine limbs get empty event and stride tables and a warning.
 """
 
@@ -89,7 +92,10 @@ def hoof_trajectories(skeleton, motion) -> dict:
 def _gait_tables(skeleton, motion, first_frame: int, fps: float, warn: list):
     from fauna_nb.motion import compute_stride_table, detect_hoof_events
 
-    traj = hoof_trajectories(skeleton, motion)
+    # a monocular pull leaves the depth (world Z) poorly determined: its drift would break
+    # stances into pieces, so events and strides are measured in the image plane (X-Y)
+    traj = {k: v * np.array([1.0, 1.0, 0.0]) for k, v in
+            hoof_trajectories(skeleton, motion).items()}
     if len(traj) < 4:
         warn.append(f"the skeleton {skeleton.name!r} has hooves for {sorted(traj)} only "
                     "(expected LF, RF, LH, RH): no gait events")
@@ -199,7 +205,12 @@ def _keypoint_item(item, folder: Path, clock: _Clock, warn: list, hook, attempt)
     if not first <= a < first + n:
         raise ValueError(f"anchor_frame {a} is outside the frames worked on "
                          f"{first}..{first + n - 1}")
-    names = [p for p in tracks.bodyparts if p in skeleton]
+    mapping = dict(s.get("map", {}))
+    bad = [f"{p}={g}" for p, g in mapping.items() if g not in skeleton]
+    if bad:
+        raise ValueError(f"map {bad}: no such segment in {Path(item.inputs['model']).name}")
+    names = [p for p in tracks.bodyparts if mapping.get(p, p) in skeleton]
+    segs = [mapping.get(p, p) for p in names]
     if not names:
         raise ValueError(
             f"no bodypart of {Path(item.inputs['keypoints']).name} is a segment of "
@@ -218,7 +229,7 @@ def _keypoint_item(item, folder: Path, clock: _Clock, warn: list, hook, attempt)
                     f"{[names[j] for j in np.flatnonzero(absent)]}")
     pose = model_motion.pose(a if a < model_motion.n_frames else 0)
     anchors = anchor_points(skeleton, pose, np.where(absent[:, None], 0.0, pts[ia]), camera,
-                            candidates=[f"segment:{p}" for p in names], frame=ia)
+                            candidates=[f"segment:{g}" for g in segs], frame=ia)
     pts[:, absent] = np.nan
     clock.lap("track")
     _call(hook, item, "tracked", attempt, folder)

@@ -3,7 +3,7 @@
 The trot of the toy horse (:func:`fauna_nb.capture.synthetic.toy_horse`) is
 built once per session (its inverse kinematics is the slow part) and cut into
 clips of 80 frames at 50 fps starting 8 frames apart; each clip is a keypoint
-file (the 37 joints through an orthographic side camera, 150 px/m) and a BVH
+file (the 37 joints and 4 toes through an orthographic side camera, 150 px/m) and a BVH
 model posed as in its first frame. Pulling such a clip takes a fraction of a
 second.
 """

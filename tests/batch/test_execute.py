@@ -119,3 +119,21 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
             continue
         assert _outputs(out, it.id) == _outputs(clean, it.id), it.id
         assert _report(out, it.id) == _report(clean, it.id), it.id
+
+
+def test_slurm_cluster_job_script_pins_threads():
+    pytest.importorskip("dask_jobqueue")
+    from fauna_nb.batch import WORKER_ENV, slurm_cluster
+
+    cluster = slurm_cluster(queue="gait", walltime="01:00:00", worker_deaths=5,
+                            setup=["source ~/fauna/bin/activate"])
+    try:
+        script = cluster.job_script()
+        assert cluster.scheduler.allowed_failures == 5
+    finally:
+        cluster.close()
+    assert "#SBATCH -p gait" in script and "#SBATCH --cpus-per-task=1" in script
+    assert "--nthreads 1" in script
+    assert script.index("source ~/fauna/bin/activate") < script.index("export OMP_NUM_THREADS=1")
+    for k, v in WORKER_ENV.items():
+        assert f"export {k}={v}" in script

@@ -38,6 +38,12 @@ def test_reads_items_settings_and_meta(files):
     assert a.settings_hash() != b.settings_hash()
 
 
+def test_map_column(files):
+    m = _write(files / "m.csv", "keypoints,model,scale,center_x,center_y,map\n"
+                                "a.csv,a.bvh,1,0,0,LF_toe = LF_coffin_end; nose=skull;\n")
+    assert read_manifest(m)[0].settings["map"] == {"LF_toe": "LF_coffin_end", "nose": "skull"}
+
+
 def test_same_file_twice_gets_row_ids_and_id_column_wins(files):
     m = _write(files / "m.csv", "project,method,id\np.fauna,torque,\np.fauna,lsq,\n"
                                 "p.fauna,lsq,custom-1\n")
@@ -62,6 +68,9 @@ def test_same_file_twice_gets_row_ids_and_id_column_wins(files):
         ("project,id\np.fauna,../evil\n", 2, "id", "folder name"),
         ("project,id\np.fauna,x\np.fauna,x\n", 3, "id", "duplicate item id"),
         ("project,horse\n,Bella\n", 2, "project", "names no input"),
+        ("keypoints,model,scale,center_x,center_y,map\na.csv,a.bvh,1,0,0,toe:LF_coffin\n", 2,
+         "map", "PART=SEGMENT"),
+        ("project,map\np.fauna,a=b\n", 2, "map", "not a setting of project rows"),
     ],
 )
 def test_errors_name_file_row_and_column(files, text, row, column, words):

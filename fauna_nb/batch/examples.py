@@ -24,8 +24,17 @@ import numpy as np
 __all__ = ["race_horse_project", "synthetic_cohort", "write_manifest"]
 
 
+def _cell(v) -> str:
+    if v is None or (isinstance(v, float) and v != v):  # None and NaN: an empty cell
+        return ""
+    return str(v)
+
+
 def write_manifest(path, rows: list[dict]) -> Path:
-    """Write manifest rows (dicts; the union of their keys is the header) as CSV."""
+    """Write manifest rows (dicts; the union of their keys is the header) as CSV.
+
+    None and NaN values are written as empty cells (the setting's default).
+    """
     path = Path(path)
     header: list[str] = []
     for r in rows:
@@ -35,7 +44,7 @@ def write_manifest(path, rows: list[dict]) -> Path:
         w = csv.DictWriter(f, fieldnames=header)
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in header})
+            w.writerow({k: _cell(r.get(k)) for k in header})
     return path
 
 
@@ -49,10 +58,11 @@ def synthetic_cohort(
     shift: int = 25,
     noise_px: float = 0.0,
     skeleton: str = "toy",
-    scale: float = 150.0,
+    scale: float | None = None,
     video: bool = False,
     video_size=(480, 180),
     seed: int | None = 0,
+    method: str | None = None,
     manifest: str = "manifest.csv",
 ) -> Path:
     """Write keypoints, models (and videos) of synthetic gait clips and their manifest.
@@ -76,12 +86,15 @@ def synthetic_cohort(
     skeleton : {"toy", "horse"}
         :func:`~fauna_nb.capture.synthetic.toy_horse` (37 segments, fast) or
         the full :func:`~fauna_nb.model.presets.horse`.
-    scale : float
-        Camera pixels per metre.
+    scale : float, optional
+        Camera pixels per metre; default: the largest at which the horse stays
+        within ``video_size`` over the whole clip (the camera does not pan).
     video : bool
         Also render each clip to ``.mp4`` (``video_size`` pixels).
     seed : int or None
         Seed of the gait variation and of the noise.
+    method : {"torque", "lsq"}, optional
+        Written as the ``method`` column (default: no column, the torque pull).
     manifest : str
         File name of the manifest in ``folder``.
 
@@ -109,15 +122,24 @@ def synthetic_cohort(
     rng = np.random.default_rng(seed)
     width, height = (int(v) for v in video_size)
     rows = []
+    from fauna_nb.model import joint_positions
+
     for gait in gaits:
         total = int(n_frames) + (int(clips) - 1) * int(shift)
         g = horse_gait(gait, n_frames=total, fps=float(fps), skeleton=sk, seed=seed)
+        rest = joint_positions(g.skeleton, Motion.rest(g.skeleton, 1))[0]
+        body = float(np.ptp(rest[:, 1]))  # standing height, m
         for c in range(int(clips)):
             w = slice(c * int(shift), c * int(shift) + int(n_frames))
             m = Motion(g.motion.rotations[w], g.motion.root_translation[w], float(fps))
-            x_mid = float(np.mean(m.root_translation[[0, -1], 0]))
-            cam = OrthographicCamera(float(scale), width / 2 - float(scale) * x_mid,
-                                     0.9 * height)
+            x = m.root_translation[:, 0]
+            x_mid = 0.5 * float(x.min() + x.max())
+            if scale is None:  # the body reaches about 0.8 body heights fore and aft
+                s = min(0.95 * width / (float(np.ptp(x)) + 1.6 * body),
+                        0.85 * height / body)
+            else:
+                s = float(scale)
+            cam = OrthographicCamera(s, width / 2 - s * x_mid, 0.92 * height)
             name = f"{gait}-{c}"
             model = write_bvh(clip_dir / f"{name}_model.bvh", g.skeleton,
                               Motion(m.rotations[:1], m.root_translation[:1], float(fps)))
@@ -138,9 +160,11 @@ def synthetic_cohort(
                 row["video"] = f"clips/{name}.mp4"
             # the toes are the tips of the hooves: the end sites of the BVH model
             row["map"] = ";".join(f"{limb}_toe={limb}_coffin_end" for limb in LIMBS)
-            row.update(camera="ortho", scale=repr(float(scale)), center_x=repr(cam.cx),
+            row.update(camera="ortho", scale=repr(float(cam.scale)), center_x=repr(cam.cx),
                        center_y=repr(cam.cy), fps=repr(float(fps)),
                        horse=f"{skeleton}-{seed}", gait=gait, clip=c, noise_px=noise_px)
+            if method is not None:
+                row["method"] = method
             rows.append(row)
     return write_manifest(folder / manifest, rows)
 

@@ -217,7 +217,8 @@ def _run_dask(items, out, *, scheduler, workers, worker_deaths, retries, force, 
             from distributed import progress as dask_progress
             from IPython.display import display
 
-            display(dask_progress(list(futures), notebook=True, multi=False))
+            display(dask_progress(list(futures), notebook=True, multi=False,
+                                  scheduler=client.scheduler.address))
         results: list = [None] * len(items)
         with _bar(len(items), progress and not notebook, "fauna-nb batch") as bar:
             for fut in as_completed(list(futures), loop=client.loop):

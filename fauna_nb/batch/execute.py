@@ -38,6 +38,11 @@ WORKER_ENV = {
 }
 
 
+# A worker holds only the task it runs: when it dies, no queued task is counted as
+# "suspicious" (distributed counts every task a dead worker held toward allowed-failures).
+_SCHEDULER_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
+
+
 @dataclass
 class BatchResult:
     """What a batch run did.
@@ -102,8 +107,11 @@ def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwa
     one thread each, their BLAS, OpenMP and numba pools pinned to one thread
     (:data:`WORKER_ENV`), the dashboard (if bokeh is installed) on a free port,
     and a task may be on ``worker_deaths`` workers that die before it is
-    reported as failed.
+    reported as failed. Each worker is given only the task it runs
+    (``worker-saturation`` 1), so a worker's death counts against that task
+    alone.
     """
+    import dask
     from distributed import LocalCluster
 
     n = int(n_workers) if n_workers else _n_cores()
@@ -113,7 +121,8 @@ def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwa
                 silence_logs=logging.ERROR, env=dict(WORKER_ENV),
                 scheduler_kwargs={"allowed_failures": int(worker_deaths)})
     opts.update(kwargs)
-    return LocalCluster(**opts)
+    with dask.config.set(_SCHEDULER_CONFIG):
+        return LocalCluster(**opts)
 
 
 def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
@@ -144,7 +153,8 @@ def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
     opts.update(kwargs)
     prologue = list(setup) + [f"export {k}={v}" for k, v in WORKER_ENV.items()]
     opts["job_script_prologue"] = list(opts.get("job_script_prologue") or []) + prologue
-    with dask.config.set({"distributed.scheduler.allowed-failures": int(worker_deaths)}):
+    config = {**_SCHEDULER_CONFIG, "distributed.scheduler.allowed-failures": int(worker_deaths)}
+    with dask.config.set(config):
         return SLURMCluster(**opts)
 
 
@@ -203,13 +213,15 @@ def _run_dask(items, out, *, scheduler, workers, worker_deaths, retries, force, 
     from distributed import as_completed
 
     client, owned = _connect(scheduler, workers, worker_deaths)
+    # one task group (tuple keys): many items are "root-ish" and wait in the scheduler's
+    # queue until a worker is free, instead of queueing on workers that might die
     token = uuid.uuid4().hex[:8]
     try:
         info = {"scheduler": client.scheduler.address,
                 "workers": len(client.scheduler_info().get("workers", {}))}
         futures = {
             client.submit(run_item, it, str(out), retries=retries, force=force, hook=hook,
-                          key=f"fauna-nb-item-{it.id}-{token}", pure=False): k
+                          key=(f"fauna-nb-item-{token}", k), pure=False): k
             for k, it in enumerate(items)
         }
         notebook = progress and _in_notebook()

@@ -1,11 +1,14 @@
-"""A 2-worker LocalCluster on 11 items: one fails on purpose, one's worker is killed mid-item.
+"""A 2-worker LocalCluster on 12 items: one fails on purpose, one's worker is killed mid-item,
+one kills every worker that runs it.
 
 The killed item's worker process is ended with SIGKILL from inside the item,
 on its first attempt only (a marker file says it happened), after all its
 outputs were written into its temporary folder and before the completion
 marker: Dask runs it again on a live worker, and its outputs come out complete
 and identical (content digests, reports without timings) to those of a clean
-in-process run.
+in-process run. The item that kills every worker is reported as failed
+(``KilledWorker``) once it has used up the dead workers it is allowed, and the
+others still finish.
 """
 
 from __future__ import annotations
@@ -26,12 +29,15 @@ pytest.importorskip("distributed")
 # the hook runs on the workers, which cannot import this test module: send it by value
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
-KILLED = "trot-3"
+KILLED = "trot-3"  # its worker is killed on the first attempt only
+DOOMED = "doomed"  # kills every worker that runs it
 
 
 def _kill_once(item, stage, attempt, folder, *, marker):
     if item.id == KILLED and stage == "written" and not Path(marker).exists():
         Path(marker).write_text(json.dumps({"pid": os.getpid(), "tmp": str(folder)}))
+        os.kill(os.getpid(), signal.SIGKILL)
+    if item.id == DOOMED and stage == "pulled":
         os.kill(os.getpid(), signal.SIGKILL)
 
 
@@ -43,8 +49,9 @@ class KillOnce:
         _kill_once(item, stage, attempt, folder, marker=self.marker)
 
 
-def _add_broken_row(cohort: Path) -> None:
-    """A keypoint file whose bodyparts are no segment of the model: fails every attempt."""
+def _add_bad_rows(cohort: Path) -> None:
+    """A keypoint file whose bodyparts are no segment of the model (fails every attempt),
+    and a copy of the first clip that kills its worker every time."""
     (cohort / "clips" / "broken.csv").write_text(
         "scorer,s,s,s\nbodyparts,nose,nose,nose\ncoords,x,y,likelihood\n0,1,2,1\n1,1,2,1\n")
     text = (cohort / "manifest.csv").read_text().splitlines()
@@ -53,6 +60,9 @@ def _add_broken_row(cohort: Path) -> None:
     row.update(id="broken", keypoints="clips/broken.csv", model="clips/trot-0_model.bvh",
                camera="ortho", scale="150", center_x="0", center_y="0", gait="trot")
     text.insert(3, ",".join(row[h] for h in header))
+    doomed = text[1].split(",")
+    doomed[header.index("id")] = DOOMED
+    text.insert(6, ",".join(doomed))
     (cohort / "manifest.csv").write_text("\n".join(text) + "\n")
 
 
@@ -72,17 +82,37 @@ def _report(out: Path, item_id: str) -> dict:
 
 
 def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
-    _add_broken_row(cohort)
+    _add_bad_rows(cohort)
     items = read_manifest(cohort / "manifest.csv")
-    assert len(items) == 11
+    assert len(items) == 12
     marker = tmp_path / "killed.json"
     out = tmp_path / "dask"
-    with local_cluster(2, worker_deaths=2) as cluster:
+    cluster = local_cluster(2, worker_deaths=1)
+    try:
         result = run_batch(items, out, scheduler=cluster, retries=1, hook=KillOnce(marker),
                            progress=False)
-        # a rerun recomputes only the failed item
+        _check_first_run(result, items, out, marker)
+        # a rerun (without the killing hook) recomputes only the items that failed
         again = run_batch(items, out, scheduler=cluster, retries=0, progress=False)
-    assert again.counts == {"done": 0, "skipped": 10, "failed": 1}
+    finally:
+        cluster.close()
+    assert again.counts == {"done": 1, "skipped": 10, "failed": 1}
+    assert [r["id"] for r in again.results if r["status"] == "done"] == [DOOMED]
+    assert [r["cleaned"] for r in again.results if r["id"] == DOOMED][0] != []
+    assert [p.name for p in (out / "items").iterdir() if p.name.startswith(".")] == []
+
+    # a clean in-process run gives the same outputs, byte for byte (project files: content)
+    clean = tmp_path / "clean"
+    ref = run_batch(items, clean, dask=False, retries=0, progress=False)
+    assert ref.counts == {"done": 11, "skipped": 0, "failed": 1}
+    for it in items:
+        if it.id == "broken":
+            continue
+        assert _outputs(out, it.id) == _outputs(clean, it.id), it.id
+        assert _report(out, it.id) == _report(clean, it.id), it.id
+
+
+def _check_first_run(result, items, out, marker):
     assert result.info["workers"] == 2
     by_id = {r["id"]: r for r in result.results}
     # the broken item is reported with its error after 1 + 1 attempts; the others finish
@@ -91,34 +121,28 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
     assert "no bodypart" in by_id["broken"]["error"]
     assert len(by_id["broken"]["errors"]) == 2
     assert "Traceback" in by_id["broken"]["errors"][0]["traceback"]
-    assert result.counts == {"done": 10, "skipped": 0, "failed": 1}
+    assert result.counts == {"done": 10, "skipped": 0, "failed": 2}
+    # the item that kills every worker is reported once the workers it may kill (1) are used
+    assert by_id[DOOMED]["status"] == "failed"
+    assert "KilledWorker" in by_id[DOOMED]["error"]
     # the killed item: its worker died on the first attempt, and it ran again elsewhere
     killed = json.loads(marker.read_text())
     assert by_id[KILLED]["status"] == "done"
     assert by_id[KILLED]["worker"].split(":")[1] != str(killed["pid"])
     assert not Path(killed["tmp"]).exists()  # its temporary folder was cleaned
+    # only the doomed item's last temporary folder is left (nobody lived to remove it)
     leftovers = [p.name for p in (out / "items").iterdir() if p.name.startswith(".")]
-    assert leftovers == []
-    assert sorted(p.name for p in (out / "items").iterdir()) == sorted(
-        it.id for it in items if it.id != "broken")
+    assert len(leftovers) == 1 and leftovers[0].startswith(f".{DOOMED}.tmp-"), leftovers
+    assert sorted(p.name for p in (out / "items").iterdir() if p.name[0] != ".") == sorted(
+        it.id for it in items if it.id not in ("broken", DOOMED))
     # the cohort holds the strides of the 10 finished items, with their manifest columns
     cohort_table = result.cohort
-    assert sorted(cohort_table["item"].unique()) == sorted(by_id.keys() - {"broken"})
+    assert sorted(cohort_table["item"].unique()) == sorted(by_id.keys() - {"broken", DOOMED})
     assert set(cohort_table["gait"]) == {"trot"}
     assert cohort_table["clip"].dtype.kind in "if"
     assert (out / "cohort.parquet").is_file()
     summary = json.loads((out / "batch_summary.json").read_text())
-    assert summary["counts"]["failed"] == 1
-
-    # a clean in-process run gives the same outputs, byte for byte (project files: content)
-    clean = tmp_path / "clean"
-    ref = run_batch(items, clean, dask=False, retries=0, progress=False)
-    assert ref.counts == {"done": 10, "skipped": 0, "failed": 1}
-    for it in items:
-        if it.id == "broken":
-            continue
-        assert _outputs(out, it.id) == _outputs(clean, it.id), it.id
-        assert _report(out, it.id) == _report(clean, it.id), it.id
+    assert summary["counts"]["failed"] == 2
 
 
 def test_slurm_cluster_job_script_pins_threads():

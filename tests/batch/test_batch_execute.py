@@ -87,7 +87,7 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
     assert len(items) == 12
     marker = tmp_path / "killed.json"
     out = tmp_path / "dask"
-    cluster = local_cluster(2, worker_deaths=1)
+    cluster = local_cluster(2, worker_deaths=2)
     try:
         result = run_batch(items, out, scheduler=cluster, retries=1, hook=KillOnce(marker),
                            progress=False)
@@ -122,7 +122,7 @@ def _check_first_run(result, items, out, marker):
     assert len(by_id["broken"]["errors"]) == 2
     assert "Traceback" in by_id["broken"]["errors"][0]["traceback"]
     assert result.counts == {"done": 10, "skipped": 0, "failed": 2}
-    # the item that kills every worker is reported once the workers it may kill (1) are used
+    # the item that kills every worker is reported once the workers it may kill (2) are used
     assert by_id[DOOMED]["status"] == "failed"
     assert "KilledWorker" in by_id[DOOMED]["error"]
     # the killed item: its worker died on the first attempt, and it ran again elsewhere

@@ -242,6 +242,10 @@ def _run_batch(args) -> int:
     except ValueError as exc:
         print(f"fauna-nb batch: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("fauna-nb batch: interrupted; finished items are kept, run the same command "
+              "again to do the rest", file=sys.stderr)
+        return 130
     c = result.counts
     if not args.quiet:
         print(f"fauna-nb batch: {c['done']} done, {c['skipped']} skipped (current), "

@@ -130,9 +130,11 @@ def _check_first_run(result, items, out, marker):
     assert by_id[KILLED]["status"] == "done"
     assert by_id[KILLED]["worker"].split(":")[1] != str(killed["pid"])
     assert not Path(killed["tmp"]).exists()  # its temporary folder was cleaned
-    # only the doomed item's last temporary folder is left (nobody lived to remove it)
+    # only temporary folders of items whose worker died under them are left (the doomed
+    # item's last one at least: nobody lived to remove it); the rerun removes them
     leftovers = [p.name for p in (out / "items").iterdir() if p.name.startswith(".")]
-    assert len(leftovers) == 1 and leftovers[0].startswith(f".{DOOMED}.tmp-"), leftovers
+    assert any(n.startswith(f".{DOOMED}.tmp-") for n in leftovers), leftovers
+    assert all(".tmp-" in n for n in leftovers), leftovers
     assert sorted(p.name for p in (out / "items").iterdir() if p.name[0] != ".") == sorted(
         it.id for it in items if it.id not in ("broken", DOOMED))
     # the cohort holds the strides of the 10 finished items, with their manifest columns

@@ -6,7 +6,11 @@ Subcommands:
   and write the motion as BVH::
 
       fauna-nb pull --model MODEL.bvh --keypoints TRACKS.csv --anchor-frame 0 \\
-          --camera ortho --scale S --center CX,CY [--method torque|lsq] --out OUT.bvh
+          --camera ortho --scale S --center CX,CY [--method lsq|torque] --out OUT.bvh \\
+          [--limits human|horse|none|auto|FILE.json] [--keyframes 0,30,60]
+          [--iterations N] [--tolerance T]
+
+  A negative centre coordinate needs the ``=`` form: ``--center=-120,300``.
 
 * ``demo``: the quickstart pipeline on the bundled Muybridge clip (fit the
   horse to frame 0, track the bundled contours, anchor, pull) writing
@@ -57,10 +61,13 @@ def _add_pull(sub) -> None:
     p.add_argument("--scale", type=float,
                    help="ortho: pixels per model length unit (see --bvh-scale)")
     p.add_argument("--center", type=_pair, required=True,
-                   help="pixel position CX,CY of the world origin (principal point)")
+                   help="pixel position CX,CY of the world origin (principal point); a "
+                        "negative CX needs the = form: --center=-120,300")
     p.add_argument("--focal", type=float, help="perspective: focal length, pixels")
     p.add_argument("--distance", type=float, help="perspective: camera distance, model units")
-    p.add_argument("--method", choices=("torque", "lsq"), default="torque")
+    p.add_argument("--method", choices=("torque", "lsq"), default="lsq",
+                   help="lsq (default: Levenberg-Marquardt with a temporal regulariser, the "
+                        "more accurate in depth) or torque (the paper's pull, faster)")
     p.add_argument("--likelihood", type=float, default=0.6,
                    help="keypoints below this likelihood are missing (default 0.6)")
     p.add_argument("--map", type=_mapping, action="append", default=[], metavar="PART=SEGMENT",
@@ -69,6 +76,22 @@ def _add_pull(sub) -> None:
                    help="model length units per BVH file unit, for reading and writing "
                         "(default 1: file units; e.g. 0.05644 for CMU files in metres)")
     p.add_argument("--fps", type=float, help="frame rate of the output (default: the model's)")
+    p.add_argument("--keyframes", type=_keyframe_list, metavar="F1,F2,...",
+                   help="further key frames: their poses are taken from MODEL.bvh's frames "
+                        "(or --keyframes-bvh) and held; the pull starts from them")
+    p.add_argument("--keyframes-bvh", metavar="FILE",
+                   help="BVH with the key-frame poses (same joints as the model)")
+    p.add_argument("--limits", metavar="human|horse|none|auto|FILE.json",
+                   help="joint limits: the human or horse defaults by segment name, none, "
+                        "auto (inferred from joint names: CMU, Mixamo, Bandai-style...), or a "
+                        "JSON file {segment: {min_deg: [x,y,z], max_deg: [x,y,z]}}; default: "
+                        "the model's own (a BVH has none)")
+    p.add_argument("--iterations", type=int,
+                   help="iteration cap per frame (torque: sweeps, default 300; lsq: "
+                        "Levenberg-Marquardt iterations, default 100)")
+    p.add_argument("--tolerance", type=float,
+                   help="convergence tolerance (torque: mean residual change in px, default "
+                        "1e-4; lsq: relative cost decrease, default 1e-7)")
     p.add_argument("--out", required=True, help="output BVH file")
     p.set_defaults(func=_run_pull)
 
@@ -86,11 +109,40 @@ def _camera(args):
     return PerspectiveCamera(args.focal, cx, cy, args.distance)
 
 
+def _keyframe_list(text: str) -> list[int]:
+    try:
+        out = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected frames 'F1,F2,...', got {text!r}") from None
+    if not out or min(out) < 0:
+        raise argparse.ArgumentTypeError(f"expected non-negative frames 'F1,F2,...', got {text!r}")
+    return out
+
+
+def _apply_limits(skeleton, choice, pose_rotations):
+    """The skeleton with the joint limits chosen by ``--limits``."""
+    from fauna_nb.model.limits import default_horse_limits, default_human_limits, with_limits
+    from fauna_nb.model.limits_by_name import limits_by_name, load_limits_json
+
+    if choice is None or choice == "none":
+        return with_limits(skeleton, {s.name: None for s in skeleton.segments})
+    if choice == "human":
+        return with_limits(skeleton, default_human_limits(), strict=False)
+    if choice == "horse":
+        return with_limits(skeleton, default_horse_limits(), strict=False)
+    if choice == "auto":
+        return with_limits(skeleton, limits_by_name(skeleton, pose_rotations))
+    try:
+        lim = load_limits_json(choice, skeleton)
+    except ValueError as exc:
+        raise SystemExit(f"fauna-nb pull: --limits: {exc}") from None
+    return with_limits(skeleton, lim)
+
+
 def _run_pull(args) -> int:
-    from fauna_nb.capture import PullSettings, anchor_points, pull
+    from fauna_nb.capture.keypoint_pull import pull_keypoints
     from fauna_nb.io.bvh import read_bvh, write_bvh
     from fauna_nb.io.dlc import read_dlc
-    from fauna_nb.model import Motion
 
     camera = _camera(args)
     if not (np.isfinite(args.bvh_scale) and args.bvh_scale > 0):
@@ -103,56 +155,48 @@ def _run_pull(args) -> int:
         raise SystemExit(f"fauna-nb pull: --anchor-frame {a} outside the tracks' 0..{n_frames - 1}")
     pose_frame = a if a < model_motion.n_frames else 0
     pose = model_motion.pose(pose_frame)
-    mapping = dict(args.map)
-    names, segs = [], []
-    for part in tracks.bodyparts:
-        seg = mapping.get(part, part)
-        if seg in skeleton:
-            names.append(part)
-            segs.append(seg)
-        elif part in mapping:
-            raise SystemExit(f"fauna-nb pull: --map {part}={seg}: no segment named {seg!r}")
-    if not names:
-        raise SystemExit(
-            "fauna-nb pull: no bodypart matches a segment name; use --map PART=SEGMENT "
-            f"(bodyparts: {tracks.bodyparts[:8]}...)"
-        )
-    skipped = [p for p in tracks.bodyparts if p not in names]
-    if skipped:
-        print(f"fauna-nb pull: ignoring bodyparts without a segment: {skipped}", file=sys.stderr)
-    cols = [tracks.bodyparts.index(p) for p in names]
-    pts = tracks.points[:, cols]
-    if not np.all(np.isfinite(pts[a])):
-        missing = [names[j] for j in np.flatnonzero(~np.all(np.isfinite(pts[a]), axis=1))]
-        print(f"fauna-nb pull: bodyparts missing in the anchor frame do not pull: {missing}",
-              file=sys.stderr)
-    anchors = anchor_points(skeleton, pose, pts[a], camera,
-                            candidates=[f"segment:{s}" for s in segs], frame=a)
-    # vertices absent in the anchor frame must never pull
-    absent = ~np.all(np.isfinite(pts[a]), axis=1)
-    pts = pts.copy()
-    pts[:, absent] = np.nan
+    keyframes = {}
+    if args.keyframes:
+        src_name = args.keyframes_bvh or args.model
+        if args.keyframes_bvh:
+            ksk, kmo = read_bvh(args.keyframes_bvh, scale=args.bvh_scale)
+            if ksk.names != skeleton.names:
+                raise SystemExit(f"fauna-nb pull: --keyframes-bvh {args.keyframes_bvh}: its "
+                                 "joints differ from the model's")
+        else:
+            kmo = model_motion
+        for f in args.keyframes:
+            if f >= n_frames or f >= kmo.n_frames:
+                raise SystemExit(f"fauna-nb pull: --keyframes {f}: {src_name} has "
+                                 f"{kmo.n_frames} frames, the tracks {n_frames}")
+            if f != a:
+                keyframes[f] = kmo.pose(f)
+    elif args.keyframes_bvh:
+        raise SystemExit("fauna-nb pull: --keyframes-bvh needs --keyframes F1,F2,...")
+    if args.limits is not None:
+        skeleton = _apply_limits(skeleton, args.limits, pose.rotations)
     fps = args.fps or tracks.fps or model_motion.fps
-    init = Motion(
-        np.repeat(pose.rotations[None], n_frames, axis=0),
-        np.repeat(pose.root_translation[None], n_frames, axis=0),
-        fps,
-    )
     t0 = time.perf_counter()
-    # no key frames besides the anchor frame: each frame starts from its pulled neighbour
-    # zero-length leaves (BVH end sites) carry no rotation channels: keep them fixed
-    leaves = {
-        s.name: () for i, s in enumerate(skeleton.segments)
-        if s.length == 0 and not np.any(skeleton.parents == i) and i != 0
-    }
-    settings = PullSettings(warm_start="previous", segment_adjust=leaves)
-    result = pull(skeleton, init, pts, anchors, camera, method=args.method, settings=settings)
+    try:
+        out = pull_keypoints(skeleton, pose, tracks.points, camera, bodyparts=tracks.bodyparts,
+                             anchor_frame=a, mapping=dict(args.map), method=args.method, fps=fps,
+                             keyframes=keyframes, iterations=args.iterations,
+                             tolerance=args.tolerance)
+    except ValueError as exc:
+        raise SystemExit(f"fauna-nb pull: {exc}") from None
     dt = time.perf_counter() - t0
+    if out.skipped:
+        print(f"fauna-nb pull: ignoring bodyparts without a segment: {out.skipped}",
+              file=sys.stderr)
+    if out.missing:
+        print(f"fauna-nb pull: bodyparts missing in the anchor frame do not pull: {out.missing}",
+              file=sys.stderr)
+    result = out.result
     write_bvh(args.out, skeleton, result.motion, scale=args.bvh_scale)
-    res = result.residuals[result.frames]
+    res = result.residuals[result.frames] if len(result.frames) else result.residuals
     print(
-        f"pulled {len(result.frames)} frames with {len(names)} keypoints ({args.method}) in "
-        f"{dt:.2f} s; mean residual {np.nanmean(res):.3f} px (max {np.nanmax(res):.3f}); "
+        f"pulled {len(result.frames)} frames with {len(out.bodyparts)} keypoints ({args.method}) "
+        f"in {dt:.2f} s; mean residual {np.nanmean(res):.3f} px (max {np.nanmax(res):.3f}); "
         f"wrote {args.out}"
     )
     return 0

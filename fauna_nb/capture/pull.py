@@ -26,7 +26,7 @@ from .anchors import Anchors
 from .camera import OrthographicCamera, PerspectiveCamera
 from .camera_motion import remove_camera_motion, world_motion_from_tracks
 from .occlusion import hidden_anchors
-from .pull_lsq import lsq_pull_frame
+from .pull_lsq import lsq_pull_frame, temporal_blocks
 from .pull_settings import PullSettings, resolve_settings
 from .pull_torque import torque_pull_frame
 
@@ -267,6 +267,48 @@ def _limit_table(skeleton: Skeleton):
     return LimitTable.from_skeleton(skeleton)
 
 
+def _size_scale(skeleton, motion_init, anchors, sub, camera, frames) -> float:
+    """Image size of the subject in the first anchor frame over 400 px (the temporal weights
+    are given for a subject 400 px tall, and scale with it)."""
+    if len(sub) == 0:
+        return 1.0
+    a = int(anchors.frame[sub].min())
+    world = forward_kinematics(skeleton, motion_init.pose(a))
+    q = camera.project(anchors.world_points(world)[sub])
+    size = float(np.max(np.ptp(q, axis=0)))
+    return size / 400.0 if np.isfinite(size) and size > 0 else 1.0
+
+
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    """Angle differences wrapped into ``[-pi, pi)``."""
+    return (d + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _root_shift(problem, skeleton, anchors, sub, angles, root_t, target, visible, camera):
+    """Root translation (world, parallel to the image) that moves the model's root keypoints
+    onto their tracks: the median image offset of the root's own vertices (all visible
+    vertices when fewer than two of those are visible), unprojected at the root's depth.
+
+    This carries large forward travel (tens of pixels per frame) to the solver's start.
+    """
+    world = forward_kinematics(skeleton, (angles, root_t))
+    pts = anchors.world_points(world)[sub]
+    own = np.zeros(len(sub), dtype=bool)
+    own[problem.trans_idx] = True
+    sel = own & visible
+    if sel.sum() < 2:
+        sel = visible
+    if not np.any(sel):
+        return np.zeros(3)
+    proj = camera.project(pts[sel])
+    d = np.median(target[sel] - proj, axis=0)
+    z = float(world[0, 2, 3])
+    centre = camera.project(world[0, :3, 3])
+    shift = camera.unproject(centre + d, z) - camera.unproject(centre, z)
+    shift[2] = 0.0
+    return shift
+
+
 def pull(
     skeleton: Skeleton,
     motion_init: Motion,
@@ -371,6 +413,7 @@ def pull(
     done[np.setdiff1d(np.arange(n_frames), frames)] = True  # not pulled: initial is final
     finite = np.all(np.isfinite(subject_tracks), axis=2)
     table = _limit_table(skeleton) if settings.enforce_limits else None
+    size_scale = _size_scale(skeleton, motion_init, anchors, sub, camera, frames)
     for f in frames:
         f = int(f)
         angles = rot[f].copy()
@@ -379,13 +422,19 @@ def pull(
         prev = f - 1 if f - 1 >= 0 and done[f - 1] else f + 1
         if prev >= n_frames or not done[prev]:
             prev = -1
+        w = finite[f] & ~known_hidden[f, sub]
         if settings.warm_start != "keyframe" and prev >= 0:
-            if settings.warm_start == "previous":
+            if settings.warm_start in ("previous", "predict"):
                 angles, root_t = rot[prev].copy(), trans[prev].copy()
             else:
                 angles += rot[prev] - motion_init.rotations[prev]
                 root_t += trans[prev] - motion_init.root_translation[prev]
-        w = finite[f] & ~known_hidden[f, sub]
+            if settings.warm_start == "predict":
+                prev2 = 2 * prev - f
+                if 0 <= prev2 < n_frames and done[prev2]:
+                    angles += settings.velocity_gain * _wrapped(rot[prev] - rot[prev2])
+                root_t = root_t + _root_shift(problem, skeleton, anchors, sub, angles, root_t,
+                                              subject_tracks[f], w, camera)
         if settings.occlusion:
             world = forward_kinematics(skeleton, (angles, root_t))
             pts = anchors.world_points(world)[sub]
@@ -402,13 +451,24 @@ def pull(
                                       relaxation=settings.relaxation)
         else:
             key = problem.params_of(motion_init.rotations[f], motion_init.root_translation[f])
-            theta_prev = (
-                problem.params_of(rot[prev], trans[prev]) if prev >= 0 else key
-            )
+            if settings.warm_start == "predict" and prev >= 0:
+                theta_prev = problem.params_of(angles, root_t)  # the prediction
+            else:
+                theta_prev = (
+                    problem.params_of(rot[prev], trans[prev]) if prev >= 0 else key
+                )
+            qblk = None
+            if settings.out_of_plane_weight > 0 or settings.in_plane_weight > 0:
+                qblk = np.zeros((skeleton.n_segments, 3, 3))
+                temporal_blocks(problem.rest, problem.parents, problem.axes, angles, root_t,
+                                problem.world, problem.seg_par_ptr, problem.seg_par_idx,
+                                problem.par_k, settings.out_of_plane_weight * size_scale,
+                                settings.in_plane_weight * size_scale, qblk)
             it, _ = lsq_pull_frame(problem, angles, root_t, target, weight, theta_prev, key,
                                    n_iterations=settings.lsq_iterations,
                                    damping=settings.damping, smoothness=settings.smoothness,
-                                   prior=settings.prior, tolerance=settings.lsq_tolerance)
+                                   prior=settings.prior, tolerance=settings.lsq_tolerance,
+                                   temporal=qblk)
         if table is not None:  # reach cones (ranges are already clipped in the kernels)
             angles = table.project(angles[None])[0]
         rot[f] = angles

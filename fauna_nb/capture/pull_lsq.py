@@ -34,7 +34,7 @@ from ._kernels import (
     project,
 )
 
-__all__ = ["lsq_pull_frame", "lsq_residuals_and_jacobian"]
+__all__ = ["lsq_pull_frame", "lsq_residuals_and_jacobian", "temporal_blocks"]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -248,10 +248,73 @@ def _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_se
 
 
 @numba.njit(cache=True, nogil=True)
+def _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx):  # pragma: no cover
+    """Temporal regulariser ``sum_i d_i^T Q_i d_i`` with ``d = theta - theta_prev`` per segment."""
+    e = 0.0
+    n = qblk.shape[0]
+    for i in range(n):
+        p0 = seg_par_ptr[i]
+        L = seg_par_ptr[i + 1] - p0
+        for r in range(L):
+            cr = seg_par_idx[p0 + r]
+            dr = theta[cr] - theta_prev[cr]
+            for q in range(L):
+                cq = seg_par_idx[p0 + q]
+                e += dr * qblk[i, r, q] * (theta[cq] - theta_prev[cq])
+    return e
+
+
+@numba.njit(cache=True, nogil=True)
+def _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, hess):  # pragma: no cover
+    """Add the regulariser's half gradient to ``g`` (and its Hessian to ``JtJ`` if ``hess``)."""
+    n = qblk.shape[0]
+    for i in range(n):
+        p0 = seg_par_ptr[i]
+        L = seg_par_ptr[i + 1] - p0
+        for r in range(L):
+            cr = seg_par_idx[p0 + r]
+            for q in range(L):
+                cq = seg_par_idx[p0 + q]
+                g[cr] += qblk[i, r, q] * (theta[cq] - theta_prev[cq])
+                if hess:
+                    JtJ[cr, cq] += qblk[i, r, q]
+
+
+@numba.njit(cache=True, nogil=True)
+def temporal_blocks(rest, parents, axes, angles, root_t, world, seg_par_ptr, seg_par_idx, par_k,
+                    w_out, w_in, qblk):  # pragma: no cover - compiled
+    """Per-segment quadratic forms of the anisotropic temporal regulariser.
+
+    With ``u_k`` the world axes of a segment's free Euler angles at the given
+    (predicted) pose, a change ``d`` of its angles turns it by ``omega = sum_k
+    u_k d_k``; the regulariser is ``w_out^2 (omega_x^2 + omega_y^2) + w_in^2
+    omega_z^2`` (rotations out of the image plane, about image axes, cost more
+    than rotations about the image normal). ``qblk[i] = A^T diag(w) A``.
+    """
+    n = angles.shape[0]
+    fk_range(rest, parents, axes, angles, root_t, world, 0, n)
+    U = np.empty((n, 3, 3))
+    O = np.empty((n, 3))
+    _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
+    wo = w_out * w_out
+    wi = w_in * w_in
+    qblk[:, :, :] = 0.0
+    for i in range(n):
+        p0 = seg_par_ptr[i]
+        L = seg_par_ptr[i + 1] - p0
+        for r in range(L):
+            kr = par_k[seg_par_idx[p0 + r]]
+            for q in range(L):
+                kq = par_k[seg_par_idx[p0 + q]]
+                qblk[i, r, q] = (wo * (U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1])
+                                 + wi * U[i, kr, 2] * U[i, kq, 2])
+
+
+@numba.njit(cache=True, nogil=True)
 def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, weight, cam,
                par_seg, par_k, is_angle, seg_par_ptr, seg_par_idx, anc_ptr, anc_idx, trans_par,
                theta_prev, theta_key, smooth, prior, lo, hi, n_iter, damping, tol, world,
-               max_cols, n_inner):  # pragma: no cover - compiled
+               max_cols, n_inner, qblk):  # pragma: no cover - compiled
     """Levenberg-Marquardt in place; returns (iterations, final cost).
 
     After every accepted step up to ``n_inner`` cheap steps reuse the
@@ -286,6 +349,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
     trial = np.empty(P)
     cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, weight,
                  cam, theta, theta_prev, theta_key, is_angle, smooth, prior)
+    cost += _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx)
     mu = damping
     it = 0
     for it in range(1, n_iter + 1):  # noqa: B007 - returned
@@ -319,6 +383,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
                 p2 = prior * prior
                 JtJ[c1, c1] += s2 + p2
                 g[c1] += s2 * (theta[c1] - theta_prev[c1]) + p2 * (theta[c1] - theta_key[c1])
+        _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, True)
         dmean = 0.0
         for c1 in range(P):
             dmean += JtJ[c1, c1]
@@ -340,6 +405,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             new_cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
                              target_px, weight, cam, trial, theta_prev, theta_key, is_angle,
                              smooth, prior)
+            new_cost += _reg_cost(trial, theta_prev, qblk, seg_par_ptr, seg_par_idx)
             if new_cost < cost:
                 accepted = True
                 mu = max(mu / 3.0, 1e-9)
@@ -359,6 +425,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
             _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_seg, par_k,
                       theta, theta_prev, theta_key, is_angle, smooth, prior, F, Mo, Jc, a, q, g)
+            _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, False)
             for c in range(P):
                 y[c] = -g[c]
             _solve_factored(Lc, y, q2, delta)
@@ -367,6 +434,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             new_cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
                              target_px, weight, cam, trial, theta_prev, theta_key, is_angle,
                              smooth, prior)
+            new_cost += _reg_cost(trial, theta_prev, qblk, seg_par_ptr, seg_par_idx)
             if new_cost >= cost:
                 _set_params(theta, par_seg, par_k, angles, root_t)
                 fk_range(rest, parents, axes, angles, root_t, world, 0, n)
@@ -431,7 +499,8 @@ def _args(problem):
 
 
 def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta_key, *,
-                   n_iterations, damping, smoothness, prior, tolerance=1e-7, inner_steps=10):
+                   n_iterations, damping, smoothness, prior, tolerance=1e-7, inner_steps=10,
+                   temporal=None):
     """Pull one frame by Levenberg-Marquardt (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -459,6 +528,9 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
     inner_steps : int
         Chord steps (reusing the iteration's factor) after each accepted step,
         at most; 0 gives plain Levenberg-Marquardt.
+    temporal : ndarray, shape (n_segments, 3, 3), optional
+        Per-segment quadratic forms of the temporal regulariser about
+        ``theta_prev`` (:func:`temporal_blocks`); default none.
 
     Returns
     -------
@@ -470,6 +542,7 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
         problem.plocal, target_px, weight, problem.cam, *_args(problem), theta_prev, theta_key,
         float(smoothness), float(prior), problem.par_lo, problem.par_hi, int(n_iterations),
         float(damping), float(tolerance), problem.world, problem.max_cols, int(inner_steps),
+        np.zeros((problem.rest.shape[0], 3, 3)) if temporal is None else temporal,
     )
 
 

@@ -43,7 +43,7 @@ __all__ = [
 
 #: bit of each adjustment in the per-segment mask
 ADJUST_FLAGS = {"plane": 1, "x": 2, "y": 4, "z": 8, "out": 16, "translate": 32}
-_WARM = ("keyframe", "previous", "delta")
+_WARM = ("keyframe", "previous", "delta", "predict")
 _METHODS = ("torque", "lsq")
 
 
@@ -141,6 +141,9 @@ class PullSettings:
     warm_start: str = "keyframe"
     occlusion: bool = False
     occlusion_exclude: str = "self"
+    velocity_gain: float = 1.0
+    out_of_plane_weight: float = 0.0
+    in_plane_weight: float = 0.0
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -155,7 +158,8 @@ class PullSettings:
             raise ValueError("n_iterations and lsq_iterations must be >= 1")
         if not (np.isfinite(self.relaxation) and 0 < self.relaxation < 2):
             raise ValueError(f"relaxation must lie in (0, 2), got {self.relaxation!r}")
-        for name in ("tolerance", "max_step", "damping", "smoothness", "prior", "lsq_tolerance"):
+        for name in ("tolerance", "max_step", "damping", "smoothness", "prior", "lsq_tolerance",
+                     "velocity_gain", "out_of_plane_weight", "in_plane_weight"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -211,6 +215,9 @@ class PullSettings:
             "warm_start": self.warm_start,
             "occlusion": bool(self.occlusion),
             "occlusion_exclude": self.occlusion_exclude,
+            "velocity_gain": float(self.velocity_gain),
+            "out_of_plane_weight": float(self.out_of_plane_weight),
+            "in_plane_weight": float(self.in_plane_weight),
         }
         return meta, {}
 

@@ -1,0 +1,102 @@
+"""pull_keypoints from ONE anchor frame on real CMU motion and a galloping horse (issue 10).
+
+A smaller version of benchmarks/bench_accuracy.py: 30 frames at 30 fps, side view, every
+joint projected orthographically, the model knows only the pose of frame 0.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fauna_nb.capture import OrthographicCamera
+from fauna_nb.capture.groundtruth import rotate_motion
+from fauna_nb.capture.keypoint_pull import pull_keypoints
+from fauna_nb.model import Motion, forward_kinematics
+from fauna_nb.model.rotations import matrix_from_euler
+
+DATA = Path(__file__).resolve().parents[2] / "benchmarks" / "data"
+
+
+def _scene(take, n=30, noise=0.0):
+    if take == "gallop":
+        from fauna_nb.capture.synthetic import horse_gait
+
+        g = horse_gait("gallop", n_frames=n, fps=30.0, seed=1)
+        sk, m = g.skeleton, g.motion
+    else:
+        from fauna_nb.io.bvh import read_bvh
+
+        sk, mo = read_bvh(DATA / take)
+        s0 = min(100, mo.n_frames - 4 * n)
+        idx = np.arange(s0, s0 + 4 * n, 4)  # 120 Hz -> 30 fps
+        m = Motion(mo.rotations[idx], mo.root_translation[idx], mo.fps / 4)
+    root = forward_kinematics(sk, m)[:, 0, :3, 3]
+    d = root[-1] - root[0]
+    m = rotate_motion(sk, m, matrix_from_euler([0.0, np.arctan2(-d[2], d[0]), 0.0]))
+    jp = forward_kinematics(sk, m)[:, :, :3, 3]
+    height = float(np.ptp(jp[0, :, 1]))
+    cam = OrthographicCamera(400.0 / height, 500.0, 600.0)
+    xy = cam.project(jp)
+    if noise:
+        xy = xy + np.random.default_rng(0).normal(0.0, noise, xy.shape)
+        xy[0] = cam.project(jp[0])
+    return sk, m, jp, height, cam, xy
+
+
+def _error(sk, motion, jp, height):
+    est = forward_kinematics(sk, motion)[1:, :, :3, 3].copy()
+    tru = jp[1:]
+    est[..., 2] += (tru[..., 2].mean(axis=1) - est[..., 2].mean(axis=1))[:, None]
+    return float(np.linalg.norm(est - tru, axis=-1).mean() / height * 100)
+
+
+@pytest.mark.parametrize("take, method, noise, bound", [
+    ("cmu_12_01_walk.bvh", "lsq", 0.0, 2.0),
+    ("cmu_12_01_walk.bvh", "torque", 0.0, 2.0),
+    ("cmu_16_15_walk.bvh", "lsq", 0.0, 2.0),
+    ("cmu_12_01_walk.bvh", "lsq", 1.0, 3.5),
+    ("gallop", "lsq", 0.0, 2.0),
+])
+def test_one_anchor_frame_accuracy(take, method, noise, bound):
+    sk, m, jp, height, cam, xy = _scene(take, noise=noise)
+    out = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
+    assert out.bodyparts == sk.names and not out.missing
+    err = _error(sk, out.motion, jp, height)
+    hold = _error(sk, Motion(np.repeat(m.rotations[:1], m.n_frames, 0),
+                             np.repeat(m.root_translation[:1], m.n_frames, 0), m.fps), jp, height)
+    assert err <= bound, (take, method, err)
+    assert hold > 5 * err  # the scene does move
+
+
+def test_gallop_forward_travel_is_carried():
+    """~60 px/frame of forward travel: the root follows from the first frame on."""
+    sk, m, jp, height, cam, xy = _scene("gallop", n=12)
+    assert np.linalg.norm(np.diff(xy[:, 0], axis=0), axis=1).mean() > 30
+    out = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="torque")
+    assert np.nanmax(out.result.residuals[1:]) < 1.0
+
+
+def test_tiny_input_change_gives_tiny_output_change():
+    """lsq (the default) only: the torque pull is not robust yet (see docs/pull.md)."""
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20)
+    for method in ("lsq",):
+        a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
+        b = pull_keypoints(sk, m.pose(0), xy + 1e-4, cam, bodyparts=sk.names, method=method)
+        ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
+        assert abs(ea - eb) < 0.05, (method, ea, eb)
+
+
+def test_keyframes_are_held_and_errors():
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20)
+    out = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, keyframes={10: m.pose(10)})
+    assert np.allclose(out.motion.rotations[10], m.rotations[10])
+    assert 10 not in out.result.frames
+    with pytest.raises(ValueError, match="key frame 99"):
+        pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, keyframes={99: m.pose(0)})
+    with pytest.raises(ValueError, match="shape"):
+        pull_keypoints(sk, m.pose(0), xy[0], cam, bodyparts=sk.names)
+    with pytest.raises(ValueError, match="no bodypart"):
+        pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=[f"x{i}" for i in range(len(sk.names))])

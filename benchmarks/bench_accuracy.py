@@ -62,8 +62,16 @@ def load_take(name: str):
     if spec.startswith("synthetic:"):
         from fauna_nb.capture.synthetic import horse_gait
 
+        import tempfile
+
+        from fauna_nb.io.bvh import read_bvh, write_bvh
+
         g = horse_gait(spec.split(":", 1)[1], n_frames=120, fps=30.0, seed=1)
-        return g.skeleton, g.motion
+        # through a BVH file, as a user's model arrives (end sites, BVH joint frames)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, f"{name}.bvh")
+            write_bvh(path, g.skeleton, g.motion)
+            return read_bvh(path)
     from fauna_nb.io.bvh import read_bvh
 
     return read_bvh(os.path.join(DATA, spec))
@@ -77,6 +85,24 @@ def joints(skeleton, motion_or_pose) -> np.ndarray:
             if not np.any(skeleton.parents == i) and skeleton.lengths[i] > 0]
     end = start[..., leaf, :] + w[..., leaf, :3, :][..., 2] * skeleton.lengths[leaf, None]
     return np.concatenate([start, end], axis=-2)
+
+
+def keypoints(skeleton, motion):
+    """2D keypoints as a labelled video would give them: the root's origin and, for every
+    bone with exactly one child, its distal end (the child's joint), named by the bone;
+    branching joints (pelvis, chest) and zero-length end-site segments get none.
+
+    Returns (names, points (F, k, 3)).
+    """
+    w = forward_kinematics(skeleton, motion)
+    start = w[..., :3, 3]
+    names, idx = [skeleton.names[0]], [0]
+    for i in range(1, skeleton.n_segments):
+        kids = np.flatnonzero(skeleton.parents == i)
+        if len(kids) == 1 and skeleton.lengths[i] > 0:
+            names.append(skeleton.names[i])
+            idx.append(int(kids[0]))
+    return names, start[..., idx, :]
 
 
 def straight_window(skeleton, motion, n: int = 90, fps: float = 30.0):
@@ -116,12 +142,12 @@ class Case:
         scale = 400.0 / self.height
         c = self.P[0].mean(axis=0)
         self.camera = OrthographicCamera(scale, 480.0 - scale * c[0], 300.0 + scale * c[1])
-        jp = forward_kinematics(sk, m)[:, :, :3, 3]
-        self.xy = self.camera.project(jp)
+        self.bodyparts, kp = keypoints(sk, m)
+        self.xy = self.camera.project(kp)
         if noise:
             rng = np.random.default_rng(seed)
             self.xy = self.xy + rng.normal(0.0, noise, self.xy.shape)
-            self.xy[0] = self.camera.project(jp[0])
+            self.xy[0] = self.camera.project(kp[0])
         self.n_frames = m.n_frames
         self.travel_px = float(np.linalg.norm(np.diff(self.xy[:, 0], axis=0), axis=1).mean())
 
@@ -137,7 +163,7 @@ class Case:
     def pull(self, method, **kw):
         t0 = time.perf_counter()
         res = pull_keypoints(self.skeleton, self.truth.pose(0), self.xy, self.camera,
-                             bodyparts=self.skeleton.names, method=method,
+                             bodyparts=self.bodyparts, method=method,
                              fps=self.truth.fps, **kw)
         dt = (time.perf_counter() - t0) / max(1, self.n_frames - 1)
         return res.motion, dt

@@ -279,6 +279,30 @@ def _size_scale(skeleton, motion_init, anchors, sub, camera, frames) -> float:
     return size / 400.0 if np.isfinite(size) and size > 0 else 1.0
 
 
+def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t, target,
+               weight, size_scale, rot, trans):
+    """One frame of the optimisation pull (in place); returns (iterations, cost)."""
+    key = problem.params_of(motion_init.rotations[f], motion_init.root_translation[f])
+    if settings.warm_start == "predict" and prev >= 0:
+        theta_prev = problem.params_of(angles, root_t)  # the prediction
+    elif prev >= 0:
+        theta_prev = problem.params_of(rot[prev], trans[prev])
+    else:
+        theta_prev = key
+    qblk = None
+    if settings.out_of_plane_weight > 0 or settings.in_plane_weight > 0:
+        qblk = np.zeros((skeleton.n_segments, 3, 3))
+        temporal_blocks(problem.rest, problem.parents, problem.axes, angles, root_t,
+                        problem.world, problem.seg_par_ptr, problem.seg_par_idx,
+                        problem.par_k, settings.out_of_plane_weight * size_scale,
+                        settings.in_plane_weight * size_scale, qblk)
+    return lsq_pull_frame(problem, angles, root_t, target, weight, theta_prev, key,
+                          n_iterations=settings.lsq_iterations,
+                          damping=settings.damping, smoothness=settings.smoothness,
+                          prior=settings.prior, tolerance=settings.lsq_tolerance,
+                          temporal=qblk)
+
+
 def _wrapped(d: np.ndarray) -> np.ndarray:
     """Angle differences wrapped into ``[-pi, pi)``."""
     return (d + np.pi) % (2.0 * np.pi) - np.pi
@@ -445,30 +469,27 @@ def pull(
         weight = w.astype(float)
         target = np.where(w[:, None], subject_tracks[f], 0.0)
         if method == "torque":
-            it, _ = torque_pull_frame(problem, angles, root_t, target, weight,
-                                      n_iterations=settings.n_iterations,
-                                      tolerance=settings.tolerance, max_step=settings.max_step,
-                                      relaxation=settings.relaxation)
+            pred_a, pred_t = angles.copy(), root_t.copy()
+            it, res_t = torque_pull_frame(problem, angles, root_t, target, weight,
+                                          n_iterations=settings.n_iterations,
+                                          tolerance=settings.tolerance,
+                                          max_step=settings.max_step,
+                                          relaxation=settings.relaxation)
+            if res_t > settings.rescue_residual:
+                # stuck (a chain folded into a local minimum): a joint solve from the
+                # prediction, kept when it fits better
+                a2, t2 = pred_a, pred_t
+                it2, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, a2, t2,
+                                    target, weight, size_scale, rot, trans)
+                fk2 = forward_kinematics(skeleton, (a2, t2))
+                q = camera.project(anchors.world_points(fk2)[sub])
+                r2 = np.linalg.norm(q - target, axis=1)
+                res2 = float((r2 * weight).sum() / max(weight.sum(), 1e-12))
+                if res2 < res_t:
+                    angles, root_t, it = a2, t2, it + it2
         else:
-            key = problem.params_of(motion_init.rotations[f], motion_init.root_translation[f])
-            if settings.warm_start == "predict" and prev >= 0:
-                theta_prev = problem.params_of(angles, root_t)  # the prediction
-            else:
-                theta_prev = (
-                    problem.params_of(rot[prev], trans[prev]) if prev >= 0 else key
-                )
-            qblk = None
-            if settings.out_of_plane_weight > 0 or settings.in_plane_weight > 0:
-                qblk = np.zeros((skeleton.n_segments, 3, 3))
-                temporal_blocks(problem.rest, problem.parents, problem.axes, angles, root_t,
-                                problem.world, problem.seg_par_ptr, problem.seg_par_idx,
-                                problem.par_k, settings.out_of_plane_weight * size_scale,
-                                settings.in_plane_weight * size_scale, qblk)
-            it, _ = lsq_pull_frame(problem, angles, root_t, target, weight, theta_prev, key,
-                                   n_iterations=settings.lsq_iterations,
-                                   damping=settings.damping, smoothness=settings.smoothness,
-                                   prior=settings.prior, tolerance=settings.lsq_tolerance,
-                                   temporal=qblk)
+            it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles,
+                               root_t, target, weight, size_scale, rot, trans)
         if table is not None:  # reach cones (ranges are already clipped in the kernels)
             angles = table.project(angles[None])[0]
         rot[f] = angles

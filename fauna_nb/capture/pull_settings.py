@@ -144,6 +144,7 @@ class PullSettings:
     velocity_gain: float = 1.0
     out_of_plane_weight: float = 0.0
     in_plane_weight: float = 0.0
+    rescue_residual: float = float("inf")
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -218,6 +219,7 @@ class PullSettings:
             "velocity_gain": float(self.velocity_gain),
             "out_of_plane_weight": float(self.out_of_plane_weight),
             "in_plane_weight": float(self.in_plane_weight),
+            "rescue_residual": float(self.rescue_residual),
         }
         return meta, {}
 

@@ -60,10 +60,9 @@ def load_take(name: str):
     """(skeleton, motion) of a take: a BVH file in ``DATA`` or a synthetic horse gait."""
     spec = TAKES[name]
     if spec.startswith("synthetic:"):
-        from fauna_nb.capture.synthetic import horse_gait
-
         import tempfile
 
+        from fauna_nb.capture.synthetic import horse_gait
         from fauna_nb.io.bvh import read_bvh, write_bvh
 
         g = horse_gait(spec.split(":", 1)[1], n_frames=120, fps=30.0, seed=1)

@@ -17,6 +17,7 @@ from .camera_motion import (
 )
 from .fit import FitTarget, fit_camera, fit_pose, target_residuals
 from .keyframes import KeyFrames, interpolate_keyframes
+from .keypoint_pull import KeypointPull, pull_keypoints
 from .occlusion import hidden_anchors, volume_arrays
 from .pull import PullResult, prepare_problem, pull
 from .pull_settings import ADJUST_FLAGS, PullSettings, resolve_settings, segment_chains
@@ -43,6 +44,8 @@ __all__ = [
     "Anchors",
     "Camera",
     "KeyFrames",
+    "KeypointPull",
+    "pull_keypoints",
     "OrthographicCamera",
     "PerspectiveCamera",
     "PullResult",

@@ -91,7 +91,7 @@ def keypoints(skeleton, motion):
     bone with exactly one child, its distal end (the child's joint), named by the bone;
     branching joints (pelvis, chest) and zero-length end-site segments get none.
 
-    Returns (names, points (F, k, 3)).
+    Returns (names, points (F, k, 3), segment index of each point's joint).
     """
     w = forward_kinematics(skeleton, motion)
     start = w[..., :3, 3]
@@ -101,7 +101,7 @@ def keypoints(skeleton, motion):
         if len(kids) == 1 and skeleton.lengths[i] > 0:
             names.append(skeleton.names[i])
             idx.append(int(kids[0]))
-    return names, start[..., idx, :]
+    return names, start[..., idx, :], idx
 
 
 def straight_window(skeleton, motion, n: int = 90, fps: float = 30.0):
@@ -141,7 +141,7 @@ class Case:
         scale = 400.0 / self.height
         c = self.P[0].mean(axis=0)
         self.camera = OrthographicCamera(scale, 480.0 - scale * c[0], 300.0 + scale * c[1])
-        self.bodyparts, kp = keypoints(sk, m)
+        self.bodyparts, kp, self.kp_idx = keypoints(sk, m)
         self.xy = self.camera.project(kp)
         if noise:
             rng = np.random.default_rng(seed)
@@ -186,7 +186,7 @@ def generic_ik(case: Case, n: int, smooth: float = 0.05):
     def resid(x, target, x_prev, base):
         r, t = unpack(x, base)
         w = forward_kinematics(sk, (r, t))
-        return np.concatenate([(cam.project(w[:, :3, 3]) - target).ravel(),
+        return np.concatenate([(cam.project(w[case.kp_idx, :3, 3]) - target).ravel(),
                                smooth * (x - x_prev)])
 
     t0 = time.perf_counter()

@@ -94,7 +94,7 @@ def synthetic_cohort(
     seed : int or None
         Seed of the gait variation and of the noise.
     method : {"torque", "lsq"}, optional
-        Written as the ``method`` column (default: no column, the torque pull).
+        Written as the ``method`` column (default: no column, the item's default pull).
     manifest : str
         File name of the manifest in ``folder``.
 

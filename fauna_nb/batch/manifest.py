@@ -114,7 +114,8 @@ def _choice(options):
 
 #: Settings columns: name -> (parser, what is expected, meaning).
 SETTINGS: dict[str, tuple] = {
-    "method": (_choice(_METHODS), "'torque' or 'lsq'", "pull method (default torque)"),
+    "method": (_choice(_METHODS), "'torque' or 'lsq'",
+               "pull method (default lsq for keypoints, torque for projects)"),
     "iterations": (_positive_int, "a positive integer",
                    "pull iterations (torque sweeps or LM iterations; default the pull's)"),
     "frames": (_positive_int, "a positive integer (>= 2)",

@@ -180,10 +180,9 @@ def _camera(settings: dict, video):
 
 
 def _keypoint_item(item, folder: Path, clock: _Clock, warn: list, hook, attempt) -> dict:
-    from fauna_nb.capture import anchor_points, pull
+    from fauna_nb.capture import pull_keypoints
     from fauna_nb.io.bvh import read_bvh, write_bvh
     from fauna_nb.io.dlc import read_dlc
-    from fauna_nb.model import Motion
     from fauna_nb.motion import motion_to_dataframe
 
     s = item.settings
@@ -209,44 +208,32 @@ def _keypoint_item(item, folder: Path, clock: _Clock, warn: list, hook, attempt)
     bad = [f"{p}={g}" for p, g in mapping.items() if g not in skeleton]
     if bad:
         raise ValueError(f"map {bad}: no such segment in {Path(item.inputs['model']).name}")
-    names = [p for p in tracks.bodyparts if mapping.get(p, p) in skeleton]
-    segs = [mapping.get(p, p) for p in names]
-    if not names:
-        raise ValueError(
-            f"no bodypart of {Path(item.inputs['keypoints']).name} is a segment of "
-            f"{Path(item.inputs['model']).name} (bodyparts {tracks.bodyparts[:8]}...)"
-        )
-    skipped = [p for p in tracks.bodyparts if p not in names]
-    if skipped:
-        warn.append(f"bodyparts without a segment are ignored: {skipped}")
-    pts = tracks.points[first:first + n][:, [tracks.bodyparts.index(p) for p in names]].copy()
     ia = a - first
-    absent = ~np.all(np.isfinite(pts[ia]), axis=1)
-    if absent.all():
-        raise ValueError(f"no keypoint is present in the anchor frame {a}")
-    if absent.any():
-        warn.append(f"bodyparts missing in the anchor frame do not pull: "
-                    f"{[names[j] for j in np.flatnonzero(absent)]}")
     pose = model_motion.pose(a if a < model_motion.n_frames else 0)
-    anchors = anchor_points(skeleton, pose, np.where(absent[:, None], 0.0, pts[ia]), camera,
-                            candidates=[f"segment:{g}" for g in segs], frame=ia)
-    pts[:, absent] = np.nan
     clock.lap("track")
     _call(hook, item, "tracked", attempt, folder)
-    init = Motion(np.repeat(pose.rotations[None], n, axis=0),
-                  np.repeat(pose.root_translation[None], n, axis=0), fps)
-    leaves = {sg.name: () for i, sg in enumerate(skeleton.segments)
-              if sg.length == 0 and not np.any(skeleton.parents == i) and i != 0}
-    ps = _pull_settings(s, warm_start="previous", segment_adjust=leaves)
-    result = pull(skeleton, init, pts, anchors, camera, method=s.get("method", "torque"),
-                  settings=ps)
+    method = s.get("method", "lsq")
+    iterations = int(s["iterations"]) if "iterations" in s else None
+    try:
+        pulled = pull_keypoints(skeleton, pose, tracks.points[first:first + n], camera,
+                                bodyparts=tracks.bodyparts, anchor_frame=ia, mapping=mapping,
+                                method=method, fps=fps, iterations=iterations)
+    except ValueError as exc:
+        raise ValueError(f"{Path(item.inputs['keypoints']).name} with "
+                         f"{Path(item.inputs['model']).name}: {exc}") from None
+    if pulled.skipped:
+        warn.append(f"bodyparts without a segment are ignored: {pulled.skipped}")
+    if pulled.missing:
+        warn.append(f"bodyparts missing in the anchor frame do not pull: {pulled.missing}")
+    names = pulled.bodyparts
+    result = pulled.result
     clock.lap("pull")
     _call(hook, item, "pulled", attempt, folder)
     positions = "all" if skeleton.metadata.get("landmarks") else "joints"
     df = motion_to_dataframe(
         skeleton, result.motion, residuals=np.asarray(result.residuals, float),
         positions=positions, first_frame=first,
-        provenance=[{"step": "batch pull", "item": item.id, "method": s.get("method", "torque"),
+        provenance=[{"step": "batch pull", "item": item.id, "method": method,
                      "keypoints": Path(item.inputs["keypoints"]).name,
                      "model": Path(item.inputs["model"]).name}],
     )

@@ -1,15 +1,19 @@
-"""Real-browser test: clicking a motion curve picks its frame, in JupyterLab, Notebook 7
+"""Real-browser tests: clicking a motion curve picks its frame, in JupyterLab, Notebook 7
 and Voila.
 
-A small notebook shows a :class:`fauna_nb.widgets.curves.MotionCurves` of 24 samples
-(frames 100-123) and a label that the click callback writes; Chromium clicks the 8th
-sample's marker and the label must read ``picked: 107``, which only happens when the
-click went through bqplot's front end to the kernel and back.
+1. A small notebook shows a :class:`fauna_nb.widgets.curves.MotionCurves` of 24 samples
+   (frames 100-123) and a label that the click callback writes; Chromium clicks the 8th
+   sample's marker and the label must read ``picked: 107``, which only happens when the
+   click went through bqplot's front end to the kernel and back.
+2. The studio: a project with a pulled motion, the "Pull & plot" tab opened, a click on
+   the 6th sample of a curve must move the project's frame to 5 (a label observing the
+   project reports it).
 """
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import nbformat
 import pytest
@@ -22,6 +26,7 @@ if _why_not:
     pytestmark.append(pytest.mark.skip(reason=_why_not))
 
 SENTINEL = "CURVES READY"
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "browser"
 CODE = f"""
 import ipywidgets as W
 import numpy as np
@@ -38,8 +43,40 @@ print("{SENTINEL}")
 """
 
 
+STUDIO_CODE = f"""
+import ipywidgets as W
+import numpy as np
+import fauna_nb
+from fauna_nb.model import Motion
+
+frames = np.full((12, 120, 160, 3), 170, np.uint8)
+frames[:, 40:80, 50:110] = 60
+project = fauna_nb.Project(fauna_nb.open_video(frames, fps=24.0))
+m = project.initial_motion()
+rot = m.rotations.copy()
+rot[:, 5, 0] = np.linspace(0.0, 0.6, 12)
+project.motion = Motion(rot, m.root_translation, m.fps)
+studio = fauna_nb.Studio(project)
+studio.joint.value = project.skeleton.names[5]
+shown = W.HTML("frame: 0")
+shown.add_class("fauna-picked")
+project.observe(lambda what: setattr(shown, "value", f"frame: {{project.view.frame}}"))
+display(W.VBox([studio.widget, shown]))
+print("{SENTINEL}")
+"""
+
+
+def _notebook(folder, code, name):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(code)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, folder / name)
+
+
 @pytest.fixture
 def served(tmp_path):
+    _notebook(tmp_path, STUDIO_CODE, "studio_curves.ipynb")
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(CODE)]
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
@@ -93,6 +130,44 @@ def test_click_on_a_curve_picks_the_frame(served, kind):
                 _run_all(page)
             _click_and_check(page, kind)
         except Exception:
+            print(server.log())
+            print("\n".join(page.console_messages[-40:]))
+            raise
+
+
+def _click_in_studio(page, kind: str) -> None:
+    where = ".jp-OutputArea-output" if kind != "voila" else "body"
+    page.wait_for_function(
+        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
+        arg=[where, SENTINEL], timeout=240_000,
+    )
+    tab = page.locator(".fauna-studio").get_by_text("Pull & plot", exact=True).first
+    tab.scroll_into_view_if_needed()
+    tab.click()
+    dots = page.locator(".fauna-studio .fauna-curves .dot")
+    dots.nth(35).wait_for(timeout=60_000)  # 3 curves x 12 samples
+    assert not widget_errors(page), widget_errors(page)
+    dots.nth(5).scroll_into_view_if_needed()
+    dots.nth(5).click(force=True)
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.fauna-picked')].some("
+        "e => e.textContent.includes('frame: 5'))",
+        timeout=20_000,
+    )
+
+
+@pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
+def test_click_on_a_studio_curve_moves_the_frame(served, kind):
+    opts = {"notebook": "studio_curves.ipynb", "timeout": 90} if kind == "voila" else {}
+    with jupyter_server(kind, served, **opts) as server, chromium_page() as page:
+        try:
+            page.goto(server.url("studio_curves.ipynb"), timeout=240_000)
+            if kind != "voila":
+                _run_all(page)
+            _click_in_studio(page, kind)
+        except Exception:
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / f"{kind}-studio-curves-failure.png"))
             print(server.log())
             print("\n".join(page.console_messages[-40:]))
             raise

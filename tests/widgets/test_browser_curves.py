@@ -12,12 +12,17 @@ and Voila.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import nbformat
 import pytest
-from browser_harness import browser_available, chromium_page, jupyter_server, widget_errors
+from browser_harness import (
+    browser_available,
+    chromium_page,
+    jupyter_server,
+    open_and_run,
+    widget_errors,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(600)]
 
@@ -77,36 +82,11 @@ def _notebook(folder, code, name):
 @pytest.fixture
 def served(tmp_path):
     _notebook(tmp_path, STUDIO_CODE, "studio_curves.ipynb")
-    nb = nbformat.v4.new_notebook()
-    nb.cells = [nbformat.v4.new_code_cell(CODE)]
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
-    nbformat.write(nb, tmp_path / "curves.ipynb")
+    _notebook(tmp_path, CODE, "curves.ipynb")
     return tmp_path
 
 
-def _run_all(page) -> None:
-    page.wait_for_selector(".jp-Notebook", timeout=60_000)
-    page.wait_for_function(
-        "() => /Idle/.test(document.querySelector('#jp-main-statusbar')?.textContent || '')"
-        " || (!document.querySelector('#jp-main-statusbar') && document.querySelector("
-        '\'.jp-Notebook-ExecutionIndicator[data-status="idle"], '
-        '.jp-NotebookKernelStatus-idle, [data-status="idle"]\'))',
-        timeout=90_000,
-    )
-    page.wait_for_timeout(1500)
-    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click()
-    item = page.locator(".lm-Menu-item:visible", has_text=re.compile(r"Run All Cells"))
-    item.first.wait_for(timeout=10_000)
-    item.first.click()
-
-
-def _click_and_check(page, kind: str) -> None:
-    where = ".jp-OutputArea-output" if kind != "voila" else "body"
-    page.wait_for_function(
-        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
-        arg=[where, SENTINEL], timeout=180_000,
-    )
+def _click_and_check(page) -> None:
     dots = page.locator(".fauna-curves .dot")
     dots.nth(23).wait_for(timeout=60_000)
     assert dots.count() == 24
@@ -120,27 +100,26 @@ def _click_and_check(page, kind: str) -> None:
     )
 
 
-@pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
-def test_click_on_a_curve_picks_the_frame(served, kind):
-    opts = {"notebook": "curves.ipynb", "timeout": 90} if kind == "voila" else {}
+def _run_and_check(served, kind: str, notebook: str, check) -> None:
+    opts = {"notebook": notebook, "timeout": 90} if kind == "voila" else {}
     with jupyter_server(kind, served, **opts) as server, chromium_page() as page:
         try:
-            page.goto(server.url("curves.ipynb"), timeout=180_000)
-            if kind != "voila":
-                _run_all(page)
-            _click_and_check(page, kind)
+            open_and_run(page, server, notebook, sentinel=SENTINEL)
+            check(page)
         except Exception:
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / f"{kind}-{notebook}-failure.png"))
             print(server.log())
             print("\n".join(page.console_messages[-40:]))
             raise
 
 
-def _click_in_studio(page, kind: str) -> None:
-    where = ".jp-OutputArea-output" if kind != "voila" else "body"
-    page.wait_for_function(
-        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
-        arg=[where, SENTINEL], timeout=240_000,
-    )
+@pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
+def test_click_on_a_curve_picks_the_frame(served, kind):
+    _run_and_check(served, kind, "curves.ipynb", _click_and_check)
+
+
+def _click_in_studio(page) -> None:
     tab = page.locator(".fauna-studio").get_by_text("Pull & plot", exact=True).first
     tab.scroll_into_view_if_needed()
     tab.click()
@@ -158,16 +137,4 @@ def _click_in_studio(page, kind: str) -> None:
 
 @pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])
 def test_click_on_a_studio_curve_moves_the_frame(served, kind):
-    opts = {"notebook": "studio_curves.ipynb", "timeout": 90} if kind == "voila" else {}
-    with jupyter_server(kind, served, **opts) as server, chromium_page() as page:
-        try:
-            page.goto(server.url("studio_curves.ipynb"), timeout=240_000)
-            if kind != "voila":
-                _run_all(page)
-            _click_in_studio(page, kind)
-        except Exception:
-            ARTIFACTS.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(ARTIFACTS / f"{kind}-studio-curves-failure.png"))
-            print(server.log())
-            print("\n".join(page.console_messages[-40:]))
-            raise
+    _run_and_check(served, kind, "studio_curves.ipynb", _click_in_studio)

@@ -35,8 +35,8 @@ from .keypoints import KeypointTrack, track_keypoints
 from .quality import contour_confidence
 from .track import ContourTrack, FrameStatus
 
-__all__ = ["BetweenKeysResult", "FrameSubset", "blend_estimates", "key_spans",
-           "track_between_keys"]
+__all__ = ["KEYPOINT_TRUST", "BetweenKeysResult", "FrameSubset", "blend_estimates", "blend_trusted",
+           "key_spans", "track_between_keys", "trusted_prefix"]
 
 
 class FrameSubset:
@@ -117,6 +117,120 @@ def blend_estimates(forward, backward, a: int, b: int, key_a, key_b, *, drift: b
     return out, np.linalg.norm(f_in - b_in, axis=-1)
 
 
+#: when a keypoint run is trusted (see :func:`trusted_prefix`): forward-backward
+#: error at most ``fb`` px and appearance match (NCC) at least ``ncc``
+KEYPOINT_TRUST = {"fb": 1.5, "ncc": 0.6}
+
+
+def trusted_prefix(fb_error, ncc, *, fb: float = KEYPOINT_TRUST["fb"],
+                   ncc_min: float = KEYPOINT_TRUST["ncc"]) -> np.ndarray:
+    """Which steps of one run are still trusted: all until the first failed step.
+
+    Parameters
+    ----------
+    fb_error, ncc : array_like, shape (n,)
+        Per step of a run (in walk order): forward-backward error (px) and NCC.
+    fb, ncc_min : float
+        A step fails when its error is above ``fb``, its NCC below ``ncc_min``,
+        or either is NaN.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (n,)
+        True up to (not including) the first failed step, False from there on:
+        once a run has lost its point it may follow anything (the background,
+        another leg), so nothing after is believed.
+    """
+    e = np.asarray(fb_error, dtype=float)
+    c = np.asarray(ncc, dtype=float)
+    good = (e <= fb) & (c >= ncc_min)
+    return np.cumprod(good).astype(bool)
+
+
+def blend_trusted(forward, backward, key_a, key_b, trust_f, trust_b, *, drift: bool = True,
+                  w_forward=None, w_backward=None) -> tuple[np.ndarray, np.ndarray]:
+    """Blend a keypoint's forward and backward runs where each is trusted, bridge the rest.
+
+    For one keypoint over a span ``a < b`` of ``n = b - a`` steps. The forward
+    run is believed from ``a`` up to its last trusted frame ``fa``, the
+    backward run from ``b`` down to its last trusted frame ``bb``:
+
+    * where both are believed (``bb <= t <= fa``) they are blended, the weight
+      moving from the forward to the backward run across that overlap (times
+      the runs' confidences ``w_*``), so the result is continuous;
+    * where one is believed, it is taken;
+    * where neither is (``fa < t < bb``: both lost the point), the gap is
+      bridged linearly between the forward run at ``fa`` and the backward run
+      at ``bb`` (never worse than linear interpolation of two key frames that
+      are closer in time).
+
+    A run trusted all the way to the far key frame has its drift removed
+    there, spread linearly in time (as :func:`blend_estimates`).
+
+    Parameters
+    ----------
+    forward : numpy.ndarray, shape (n, 2)
+        Frames ``a + 1 .. b``.
+    backward : numpy.ndarray, shape (n, 2)
+        Frames ``a .. b - 1`` (ascending).
+    key_a, key_b : numpy.ndarray, shape (2,)
+        The user's positions at ``a`` and ``b``.
+    trust_f : numpy.ndarray of bool, shape (n,)
+        Per forward frame ``a + 1 .. b`` (from :func:`trusted_prefix`).
+    trust_b : numpy.ndarray of bool, shape (n,)
+        Per backward frame ``a .. b - 1`` (ascending; trusted frames at the end).
+    w_forward, w_backward : array_like, shape (n - 1,), optional
+        Confidences of the runs at frames ``a + 1 .. b - 1``.
+
+    Returns
+    -------
+    blended : numpy.ndarray, shape (n - 1, 2)
+        Frames ``a + 1 .. b - 1``.
+    disagreement : numpy.ndarray, shape (n - 1,)
+        Distance (px) between the runs where both are trusted, NaN elsewhere.
+    """
+    fw = np.asarray(forward, dtype=np.float64)
+    bw = np.asarray(backward, dtype=np.float64)
+    n = len(fw)
+    ka = np.asarray(key_a, dtype=np.float64)
+    kb = np.asarray(key_b, dtype=np.float64)
+    F = np.vstack([ka[None], fw])  # frames a .. b
+    B = np.vstack([bw, kb[None]])
+    tf = np.concatenate([[True], np.cumprod(np.asarray(trust_f, bool)).astype(bool)])
+    tb = np.concatenate([np.cumprod(np.asarray(trust_b, bool)[::-1])[::-1].astype(bool),
+                         [True]])
+    fa = int(np.flatnonzero(tf)[-1])
+    bb = int(np.flatnonzero(tb)[0])
+    u = np.arange(n + 1)[:, None] / n
+    if drift and fa == n:
+        F = F + u * (kb - F[n])
+    if drift and bb == 0:
+        B = B + (1 - u) * (ka - B[0])
+    cf = np.ones(n + 1)
+    cb = np.ones(n + 1)
+    if w_forward is not None:
+        cf[1:n] = np.maximum(np.asarray(w_forward, dtype=float), 1e-3)
+    if w_backward is not None:
+        cb[1:n] = np.maximum(np.asarray(w_backward, dtype=float), 1e-3)
+    out = np.empty((n - 1, 2))
+    dis = np.full(n - 1, np.nan)
+    for t in range(1, n):
+        inf, inb = t <= fa, t >= bb
+        if inf and inb:
+            v = (t - bb) / (fa - bb) if fa > bb else 0.5
+            wf, wb = (1 - v) * cf[t], v * cb[t]
+            out[t - 1] = (wf * F[t] + wb * B[t]) / max(wf + wb, 1e-12)
+            dis[t - 1] = float(np.linalg.norm(F[t] - B[t]))
+        elif inf:
+            out[t - 1] = F[t]
+        elif inb:
+            out[t - 1] = B[t]
+        else:
+            v = (t - fa) / (bb - fa)
+            out[t - 1] = (1 - v) * F[fa] + v * B[bb]
+    return out, dis
+
+
 @dataclass(eq=False)
 class BetweenKeysResult:
     """What :func:`track_between_keys` did.
@@ -173,7 +287,8 @@ def _keypoint_runs(video_sub, jobs, n_sub, options):
     """Run every needed keypoint pass, all keypoints sharing a pass in one call.
 
     ``jobs`` maps ``(start, stop, d)`` to a list of ``(name, key_xy)``; returns
-    ``(name, start, stop, d) -> (points, confidence)`` of frames ``start + d .. stop``.
+    ``(name, start, stop, d) -> (points, confidence, fb_error, ncc)`` of frames
+    ``start + d .. stop``.
     """
     out = {}
     for (start, stop, d), items in jobs.items():
@@ -185,7 +300,8 @@ def _keypoint_runs(video_sub, jobs, n_sub, options):
         track_keypoints(video_sub, subs, range(start, stop + d, d), **options)
         fr = np.arange(start + d, stop + d, d)
         for sub in subs:
-            out[(sub.name, start, stop, d)] = (sub.points[fr], sub.confidence[fr])
+            out[(sub.name, start, stop, d)] = (sub.points[fr], sub.confidence[fr],
+                                               sub.fb_error[fr], sub.ncc[fr])
     return out
 
 
@@ -202,7 +318,7 @@ def _span_needed(t, a, b, keys, group, n_sub, done):
 def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=None,
                        done: dict | None = None, drift: bool = True, contour_options=None,
                        keypoint_options=None, frames=None, weigh_confidence: bool = True,
-                       progress: bool = False) -> BetweenKeysResult:
+                       trust: dict | None = None, progress: bool = False) -> BetweenKeysResult:
     """Fill every frame between (and beyond) the user's key frames, both ways.
 
     Parameters
@@ -230,6 +346,10 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         :func:`~fauna_nb.contours.keypoints.track_keypoints` options.
     weigh_confidence : bool
         Keypoints: weight each run by its confidence as well as by time.
+    trust : dict, optional
+        Keypoints: when a run is believed (keys ``fb``, ``ncc``; default
+        :data:`KEYPOINT_TRUST`); each run counts up to its first failed step and
+        gaps where both runs failed are bridged (see :func:`blend_trusted`).
     frames : range, optional
         Work within these video frames only (default the whole clip): key
         frames outside are ignored and nothing outside is written.
@@ -267,6 +387,9 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
     tracker = None
     kp_opt = dict(keypoint_options or {})
     weigh = bool(weigh_confidence)
+    trust = dict(KEYPOINT_TRUST, **(trust or {}))
+    if set(trust) != set(KEYPOINT_TRUST):
+        raise ValueError(f"trust takes the keys {sorted(KEYPOINT_TRUST)}; got {sorted(trust)}")
     done = {} if done is None else done
     rows, sigs, skipped = [], {}, 0
     jobs: dict = {}
@@ -333,11 +456,18 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
             frames = np.arange(lo, hi + 1)
             if fw is not None and bw is not None:
                 if is_kp:
-                    pts, dis = blend_estimates(fw[0], bw[0], a, b, keys[a], keys[b],
-                                               drift=drift,
-                                               w_forward=fw[1][:-1] if weigh else None,
-                                               w_backward=bw[1][1:] if weigh else None)
-                    conf = np.maximum(fw[1][:-1], bw[1][1:]) * np.exp(-dis / 4.0)
+                    tr_f = trusted_prefix(fw[2], fw[3], fb=trust["fb"], ncc_min=trust["ncc"])
+                    tr_b = trusted_prefix(bw[2][::-1], bw[3][::-1], fb=trust["fb"],
+                                          ncc_min=trust["ncc"])[::-1]
+                    pts, dis = blend_trusted(fw[0], bw[0], keys[a], keys[b], tr_f, tr_b,
+                                             drift=drift,
+                                             w_forward=fw[1][:-1] if weigh else None,
+                                             w_backward=bw[1][1:] if weigh else None)
+                    # a frame is as sure as the runs that agree there (0 where bridged)
+                    one = np.where(tr_f[:-1], fw[1][:-1], 0.0)
+                    other = np.where(tr_b[1:], bw[1][1:], 0.0)
+                    conf = np.where(np.isfinite(dis), np.maximum(one, other)
+                                    * np.exp(-np.nan_to_num(dis) / 4.0), np.maximum(one, other))
                     conv = np.full(len(frames), np.nan)
                     fb = dis
                 else:

@@ -376,36 +376,51 @@ def _search(img: np.ndarray, template: np.ndarray, centres, radius: int):
     return best_xy, best
 
 
-def _dis_prior(g0, g1, pts, margin: int = 160) -> np.ndarray:
+def _flow_at(flow: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Dense ``flow (h, w, 2)`` sampled bilinearly at pixel-centre coordinates ``q (m, 2)``."""
+    import cv2
+
+    qx = q[:, 0].reshape(1, -1).astype(np.float32)
+    qy = q[:, 1].reshape(1, -1).astype(np.float32)
+    return np.column_stack([cv2.remap(flow[..., c], qx, qy, cv2.INTER_LINEAR,
+                                      borderMode=cv2.BORDER_REPLICATE).ravel() for c in (0, 1)])
+
+
+def _dis_prior(g0, g1, pts, margin: int = 160, *, backward: bool = False):
     """Where dense DIS optical flow (OpenCV, medium preset) moves ``pts`` from g0 to g1.
 
     Computed on the bounding box of the points grown by ``margin`` px only.
     DIS finds large displacements (a galloping leg moves tens of pixels between
     pictures) where a sparse pyramid does not; LK then refines from there.
+
+    With ``backward=True`` also the flow from g1 back to g0 is computed and
+    ``(moved, fb)`` is returned: ``fb (m,)`` is the distance (px) between a
+    point and where the backward flow takes its moved position (the dense
+    forward-backward error; NaN for absent points). A large ``fb`` marks a
+    step the flow got wrong (an occlusion, a fast thin leg over texture).
     """
     import cv2
 
     h, w = g0.shape
     ok = np.isfinite(pts).all(axis=1)
     out = pts.copy()
-    if not ok.any():
-        return out
-    lo = np.floor(pts[ok].min(axis=0)).astype(int) - margin
-    hi = np.ceil(pts[ok].max(axis=0)).astype(int) + margin
-    x0, y0 = max(lo[0], 0), max(lo[1], 0)
-    x1, y1 = min(hi[0], w), min(hi[1], h)
-    if x1 - x0 < 16 or y1 - y0 < 16:
-        return out
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
-    flow = dis.calc(np.ascontiguousarray(g0[y0:y1, x0:x1]),
-                    np.ascontiguousarray(g1[y0:y1, x0:x1]), None)
-    q = (pts[ok] - 0.5 - [x0, y0]).astype(np.float32)
-    fx = cv2.remap(flow[..., 0], q[:, 0].reshape(1, -1), q[:, 1].reshape(1, -1),
-                   cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
-    fy = cv2.remap(flow[..., 1], q[:, 0].reshape(1, -1), q[:, 1].reshape(1, -1),
-                   cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
-    out[ok] = pts[ok] + np.column_stack([fx, fy])
-    return out
+    fb = np.full(len(pts), np.nan)
+    if ok.any():
+        lo = np.floor(pts[ok].min(axis=0)).astype(int) - margin
+        hi = np.ceil(pts[ok].max(axis=0)).astype(int) + margin
+        x0, y0 = max(lo[0], 0), max(lo[1], 0)
+        x1, y1 = min(hi[0], w), min(hi[1], h)
+        if x1 - x0 >= 16 and y1 - y0 >= 16:
+            dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+            a = np.ascontiguousarray(g0[y0:y1, x0:x1])
+            b = np.ascontiguousarray(g1[y0:y1, x0:x1])
+            q = pts[ok] - 0.5 - [x0, y0]
+            moved = q + _flow_at(dis.calc(a, b, None), q)
+            out[ok] = moved + 0.5 + [x0, y0]
+            if backward:
+                back = moved + _flow_at(dis.calc(b, a, None), moved)
+                fb[ok] = np.linalg.norm(back - q, axis=1)
+    return (out, fb) if backward else out
 
 
 def _grey(video, f, cache):
@@ -486,22 +501,27 @@ def track_keypoints(video, keypoints, frames, *, write: bool = True, progress: b
         g = _grey(video, f, cache)
         p0 = cur.astype(np.float32).reshape(-1, 1, 2) - 0.5
         guess = p0.copy()
-        if o["prior"] == "dis":
-            guess = (_dis_prior(g_prev, g, cur) - 0.5).astype(np.float32).reshape(-1, 1, 2)
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(g_prev, g, p0, guess.copy(), winSize=win,
-                                              maxLevel=o["max_level"], criteria=crit,
-                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-        p2, st2, _ = cv2.calcOpticalFlowPyrLK(g, g_prev, p1, p0.copy(), winSize=win,
-                                              maxLevel=o["max_level"], criteria=crit,
-                                              flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-        if not o["refine"]:  # the prior's answer, checked by LK backward
+        dense = o["prior"] == "dis"
+        if dense:
+            if o["refine"]:
+                moved, fb_dense = _dis_prior(g_prev, g, cur), None
+            else:
+                moved, fb_dense = _dis_prior(g_prev, g, cur, backward=True)
+            guess = (moved - 0.5).astype(np.float32).reshape(-1, 1, 2)
+        if dense and not o["refine"]:
+            # the dense flow's answer, checked by the dense flow backward
             p1 = guess
-            st1 = np.ones((n, 1), np.uint8)
+            fb = np.nan_to_num(fb_dense, nan=np.inf)
+            ok = np.isfinite(fb)
+        else:
+            p1, st1, _ = cv2.calcOpticalFlowPyrLK(g_prev, g, p0, guess.copy(), winSize=win,
+                                                  maxLevel=o["max_level"], criteria=crit,
+                                                  flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
             p2, st2, _ = cv2.calcOpticalFlowPyrLK(g, g_prev, p1, p0.copy(), winSize=win,
                                                   maxLevel=o["max_level"], criteria=crit,
                                                   flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-        fb = np.linalg.norm((p2 - p0).reshape(-1, 2), axis=1)
-        ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+            fb = np.linalg.norm((p2 - p0).reshape(-1, 2), axis=1)
+            ok = (st1.ravel() == 1) & (st2.ravel() == 1)
         new = p1.reshape(-1, 2).astype(np.float64) + 0.5
         if o["prior"] == "dis" and o["refine"]:
             # LK only polishes the dense flow's answer: a refinement that wanders

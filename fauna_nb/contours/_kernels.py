@@ -492,6 +492,19 @@ def _bilinear_weights(x0, y0):
     return ix, iy, w00, w01, w10, w11
 
 
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _bilinear_at(I, y, x, w00, w01, w10, w11, clamp):
+    """Bilinear sample of ``I`` with top-left corner ``(x, y)``; edges replicated if ``clamp``."""
+    if clamp:
+        h, w = I.shape
+        ya = min(max(y, 0), h - 1)
+        yb = min(max(y + 1, 0), h - 1)
+        xa = min(max(x, 0), w - 1)
+        xb = min(max(x + 1, 0), w - 1)
+        return w00 * I[ya, xa] + w01 * I[ya, xb] + w10 * I[yb, xa] + w11 * I[yb, xb]
+    return w00 * I[y, x] + w01 * I[y, x + 1] + w10 * I[y + 1, x] + w11 * I[y + 1, x + 1]
+
+
 @nb.njit(cache=True, fastmath=_FM)
 def _lk_level_setup(I, px, py, r, patch, dIx, dIy):
     """Window of image ``I`` around ``(px, py)`` and its gradient; returns the structure tensor.
@@ -507,25 +520,10 @@ def _lk_level_setup(I, px, py, r, patch, dIx, dIy):
     x0 = px - (r + 1)
     y0 = py - (r + 1)
     ix, iy, w00, w01, w10, w11 = _bilinear_weights(x0, y0)
-    inside = ix >= 0 and iy >= 0 and ix + n < w and iy + n < h
-    if inside:
-        for a in range(n):
-            y = iy + a
-            for b in range(n):
-                x = ix + b
-                patch[a, b] = (w00 * I[y, x] + w01 * I[y, x + 1] + w10 * I[y + 1, x]
-                               + w11 * I[y + 1, x + 1])
-    else:
-        for a in range(n):
-            y = iy + a
-            ya = min(max(y, 0), h - 1)
-            yb = min(max(y + 1, 0), h - 1)
-            for b in range(n):
-                x = ix + b
-                xa = min(max(x, 0), w - 1)
-                xb = min(max(x + 1, 0), w - 1)
-                patch[a, b] = (w00 * I[ya, xa] + w01 * I[ya, xb] + w10 * I[yb, xa]
-                               + w11 * I[yb, xb])
+    clamp = not (ix >= 0 and iy >= 0 and ix + n < w and iy + n < h)
+    for a in range(n):
+        for b in range(n):
+            patch[a, b] = _bilinear_at(I, iy + a, ix + b, w00, w01, w10, w11, clamp)
     a11 = 0.0
     a12 = 0.0
     a22 = 0.0
@@ -555,30 +553,12 @@ def _lk_mismatch(J, qx, qy, r, patch, dIx, dIy):
     x0 = qx - r
     y0 = qy - r
     ix, iy, w00, w01, w10, w11 = _bilinear_weights(x0, y0)
-    inside = ix >= 0 and iy >= 0 and ix + m < w and iy + m < h
+    clamp = not (ix >= 0 and iy >= 0 and ix + m < w and iy + m < h)
     b1 = 0.0
     b2 = 0.0
-    if inside:  # the common case, without clamping (so the loop vectorizes)
-        for a in range(m):
-            y = iy + a
-            for b in range(m):
-                x = ix + b
-                v = (w00 * J[y, x] + w01 * J[y, x + 1] + w10 * J[y + 1, x]
-                     + w11 * J[y + 1, x + 1])
-                d = v - patch[a + 1, b + 1]
-                b1 += d * dIx[a, b]
-                b2 += d * dIy[a, b]
-        return b1, b2
     for a in range(m):
-        y = iy + a
-        ya = min(max(y, 0), h - 1)
-        yb = min(max(y + 1, 0), h - 1)
         for b in range(m):
-            x = ix + b
-            xa = min(max(x, 0), w - 1)
-            xb = min(max(x + 1, 0), w - 1)
-            v = w00 * J[ya, xa] + w01 * J[ya, xb] + w10 * J[yb, xa] + w11 * J[yb, xb]
-            d = v - patch[a + 1, b + 1]
+            d = _bilinear_at(J, iy + a, ix + b, w00, w01, w10, w11, clamp) - patch[a + 1, b + 1]
             b1 += d * dIx[a, b]
             b2 += d * dIy[a, b]
     return b1, b2

@@ -30,7 +30,6 @@ has no flow, uses its NCC alone, times 0.9).
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from numbers import Integral, Real
 
@@ -39,13 +38,22 @@ import pandas as pd
 
 from .contour import _as_xy
 from .propagate import to_grey_uint8
-from .track import FrameStatus, _check_status
+from .track import (
+    FrameStatus,
+    _check_color,
+    _check_max_undo,
+    _check_name,
+    _check_positive_int,
+    _check_state_meta,
+    _check_status,
+    _FrameTrack,
+    _track_list,
+)
 
 __all__ = ["KEYPOINT_FLOW", "KeypointResult", "KeypointTrack", "track_keypoints"]
 
 _STATE_FORMAT = "fauna_nb.KeypointTrack"
 _STATE_VERSION = 1
-_HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
 
 #: default settings of :func:`track_keypoints`
 KEYPOINT_FLOW = {"win_size": 31, "max_level": 4, "fb_threshold": 2.0, "patch": 21,
@@ -55,7 +63,7 @@ KEYPOINT_FLOW = {"win_size": 31, "max_level": 4, "fb_threshold": 2.0, "patch": 2
 _PRIORS = ("dis", "none")
 
 
-class KeypointTrack:
+class KeypointTrack(_FrameTrack):
     """One keypoint over a clip: ``(n_frames, 2)`` pixels with status and quality.
 
     Parameters
@@ -85,17 +93,10 @@ class KeypointTrack:
 
     def __init__(self, name: str, n_frames: int, *, color: str = "#ffff00",
                  max_undo: int = 100):
-        if not isinstance(name, str) or not name:
-            raise TypeError(f"name must be a non-empty str; got {name!r}")
-        if isinstance(n_frames, bool) or not isinstance(n_frames, Integral) or n_frames < 1:
-            raise ValueError(f"n_frames must be a positive integer; got {n_frames!r}")
-        if not isinstance(color, str) or not _HEX.match(color):
-            raise ValueError(f"color must be a hex string like '#ffff00'; got {color!r}")
-        if isinstance(max_undo, bool) or not isinstance(max_undo, Integral) or max_undo < 0:
-            raise ValueError(f"max_undo must be an integer >= 0; got {max_undo!r}")
-        self.name = name
-        self.color = color.lower()
-        n = int(n_frames)
+        self.name = _check_name(name)
+        self.color = _check_color(color)
+        n = _check_positive_int(n_frames, "n_frames")
+        max_undo = _check_max_undo(max_undo)
         self.points = np.full((n, 2), np.nan)
         self.status = np.zeros(n, dtype=np.int8)
         self.confidence = np.full(n, np.nan)
@@ -132,34 +133,9 @@ class KeypointTrack:
         return tr
 
     # ------------------------------------------------------------ queries
-    @property
-    def n_frames(self) -> int:
-        """Number of frames of the clip."""
-        return len(self.points)
-
     def __repr__(self) -> str:
         return (f"KeypointTrack({self.name!r}, n_frames={self.n_frames}, "
                 f"user_frames={self.user_frames().tolist()[:10]})")
-
-    def _frame_index(self, frame) -> int:
-        if isinstance(frame, bool) or not isinstance(frame, Integral):
-            raise TypeError(f"frame must be an integer; got {type(frame).__name__}")
-        frame = int(frame)
-        if not 0 <= frame < self.n_frames:
-            raise IndexError(f"frame {frame} out of range [0, {self.n_frames - 1}]")
-        return frame
-
-    def has_frame(self, frame: int) -> bool:
-        """True if the keypoint exists in ``frame``."""
-        return bool(self.status[self._frame_index(frame)] != FrameStatus.ABSENT)
-
-    def user_frames(self) -> np.ndarray:
-        """Frames whose status is ``USER``, ascending."""
-        return np.flatnonzero(self.status == FrameStatus.USER)
-
-    def present_frames(self) -> np.ndarray:
-        """Frames where the keypoint exists, ascending."""
-        return np.flatnonzero(self.status != FrameStatus.ABSENT)
 
     # ------------------------------------------------------------ undo
     def _arrays(self):
@@ -254,10 +230,7 @@ class KeypointTrack:
     @classmethod
     def from_state(cls, meta: dict, arrays: dict) -> KeypointTrack:
         """Rebuild a track from :meth:`to_state` output."""
-        if not isinstance(meta, dict) or meta.get("format") != _STATE_FORMAT:
-            raise ValueError(f"meta must be a dict with format={_STATE_FORMAT!r}")
-        if meta.get("version") != _STATE_VERSION:
-            raise ValueError(f"unsupported KeypointTrack state version {meta.get('version')!r}")
+        _check_state_meta(meta, _STATE_FORMAT, _STATE_VERSION, "KeypointTrack")
         n = int(meta["n_frames"])
         tr = cls(meta["name"], n, color=meta["color"])
         pts = np.asarray(arrays["points"], dtype=np.float64)
@@ -467,15 +440,7 @@ def track_keypoints(video, keypoints, frames, *, write: bool = True, progress: b
     from tqdm.auto import tqdm
 
     o = _check_options(options)
-    kps = [keypoints] if isinstance(keypoints, KeypointTrack) else list(keypoints)
-    if not kps:
-        raise ValueError("no keypoints to track")
-    for k in kps:
-        if not isinstance(k, KeypointTrack):
-            raise TypeError(f"keypoints must be KeypointTrack objects; got {type(k).__name__}")
-        if k.n_frames != len(video):
-            raise ValueError(f"keypoint {k.name!r} has {k.n_frames} frames; the video has "
-                             f"{len(video)}")
+    kps = _track_list(keypoints, KeypointTrack, "keypoint", len(video))
     order = [int(f) for f in frames]
     if not order:
         raise ValueError("frames is empty")

@@ -50,7 +50,77 @@ def _check_status(status) -> FrameStatus:
         ) from None
 
 
-class ContourTrack:
+def _check_positive_int(value, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
+        raise ValueError(f"{what} must be a positive integer; got {value!r}")
+    return int(value)
+
+
+def _check_max_undo(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+        raise ValueError(f"max_undo must be an integer >= 0; got {value!r}")
+    return int(value)
+
+
+def _check_state_meta(meta, fmt: str, version: int, what: str) -> None:
+    """Raise ValueError unless ``meta`` is a state dict of format ``fmt`` and ``version``."""
+    if not isinstance(meta, dict) or meta.get("format") != fmt:
+        raise ValueError(f"meta must be a dict with format={fmt!r}")
+    if meta.get("version") != version:
+        raise ValueError(f"unsupported {what} state version {meta.get('version')!r}")
+
+
+def _track_list(items, cls, what: str, n_frames: int) -> list:
+    """``items`` (one track or several) as a non-empty list of ``cls`` of ``n_frames`` frames."""
+    out = [items] if isinstance(items, cls) else list(items)
+    if not out:
+        raise ValueError(f"no {what}s to track")
+    for t in out:
+        if not isinstance(t, cls):
+            raise TypeError(f"{what}s must be {cls.__name__} objects; got {type(t).__name__}")
+        if t.n_frames != n_frames:
+            raise ValueError(f"{what} {t.name!r} has {t.n_frames} frames; the video has "
+                             f"{n_frames}")
+    return out
+
+
+class _FrameTrack:
+    """What every track over a clip shares: a ``status`` per frame and frame lookups.
+
+    Subclasses (:class:`ContourTrack`, :class:`~fauna_nb.contours.keypoints.KeypointTrack`)
+    hold ``status (n_frames,) int8`` and ``name``.
+    """
+
+    status: np.ndarray
+    name: str
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames of the clip."""
+        return len(self.status)
+
+    def _frame_index(self, frame) -> int:
+        if isinstance(frame, bool) or not isinstance(frame, Integral):
+            raise TypeError(f"frame must be an integer; got {type(frame).__name__}")
+        frame = int(frame)
+        if not 0 <= frame < self.n_frames:
+            raise IndexError(f"frame {frame} out of range [0, {self.n_frames - 1}]")
+        return frame
+
+    def has_frame(self, frame: int) -> bool:
+        """True if the track exists in ``frame``."""
+        return bool(self.status[self._frame_index(frame)] != FrameStatus.ABSENT)
+
+    def user_frames(self) -> np.ndarray:
+        """Frame indices whose status is ``USER``, ascending, shape ``(k,)``."""
+        return np.flatnonzero(self.status == FrameStatus.USER)
+
+    def present_frames(self) -> np.ndarray:
+        """Frame indices where the track exists, ascending, shape ``(k,)``."""
+        return np.flatnonzero(self.status != FrameStatus.ABSENT)
+
+
+class ContourTrack(_FrameTrack):
     """One active contour over a clip: ``(n_frames, n_points, 2)`` points with status.
 
     Parameters
@@ -95,15 +165,12 @@ class ContourTrack:
     def __init__(self, name: str, n_frames: int, *, closed: bool = False,
                  color: str = "#ff8800", max_undo: int = 100):
         self.name = _check_name(name)
-        if isinstance(n_frames, bool) or not isinstance(n_frames, Integral) or n_frames < 1:
-            raise ValueError(f"n_frames must be a positive integer; got {n_frames!r}")
+        n_frames = _check_positive_int(n_frames, "n_frames")
         if not isinstance(closed, (bool, np.bool_)):
             raise TypeError(f"closed must be a bool; got {type(closed).__name__}")
-        if isinstance(max_undo, bool) or not isinstance(max_undo, Integral) or max_undo < 0:
-            raise ValueError(f"max_undo must be an integer >= 0; got {max_undo!r}")
+        max_undo = _check_max_undo(max_undo)
         self.closed = bool(closed)
         self.color = _check_color(color)
-        n_frames = int(n_frames)
         self.points = np.full((n_frames, 0, 2), np.nan)
         self.status = np.zeros(n_frames, dtype=np.int8)
         self.occluded = np.zeros((n_frames, 0), dtype=bool)
@@ -140,11 +207,6 @@ class ContourTrack:
 
     # ---------------------------------------------------------------- properties
     @property
-    def n_frames(self) -> int:
-        """Number of frames of the clip."""
-        return self.points.shape[0]
-
-    @property
     def n_points(self) -> int:
         """Number of control points (0 for an empty track)."""
         return self.points.shape[1]
@@ -154,31 +216,11 @@ class ContourTrack:
                 f"n_points={self.n_points}, closed={self.closed}, "
                 f"user_frames={self.user_frames().tolist()[:10]})")
 
-    def _frame_index(self, frame) -> int:
-        if isinstance(frame, bool) or not isinstance(frame, Integral):
-            raise TypeError(f"frame must be an integer; got {type(frame).__name__}")
-        frame = int(frame)
-        if not 0 <= frame < self.n_frames:
-            raise IndexError(f"frame {frame} out of range [0, {self.n_frames - 1}]")
-        return frame
-
     def _present_frame(self, frame) -> int:
         f = self._frame_index(frame)
         if self.status[f] == FrameStatus.ABSENT:
             raise ValueError(f"contour {self.name!r} is absent in frame {f}")
         return f
-
-    def has_frame(self, frame: int) -> bool:
-        """True if the contour exists in ``frame``."""
-        return bool(self.status[self._frame_index(frame)] != FrameStatus.ABSENT)
-
-    def user_frames(self) -> np.ndarray:
-        """Frame indices whose status is ``USER``, ascending, shape ``(k,)``."""
-        return np.flatnonzero(self.status == FrameStatus.USER)
-
-    def present_frames(self) -> np.ndarray:
-        """Frame indices where the contour exists, ascending, shape ``(k,)``."""
-        return np.flatnonzero(self.status != FrameStatus.ABSENT)
 
     def frame(self, i: int) -> Contour:
         """The contour in frame ``i`` as an immutable :class:`Contour`."""
@@ -531,10 +573,7 @@ class ContourTrack:
     @classmethod
     def from_state(cls, meta: dict, arrays: dict) -> ContourTrack:
         """Rebuild a track from :meth:`to_state` output (exact round trip)."""
-        if not isinstance(meta, dict) or meta.get("format") != _STATE_FORMAT:
-            raise ValueError(f"meta must be a dict with format={_STATE_FORMAT!r}")
-        if meta.get("version") != _STATE_VERSION:
-            raise ValueError(f"unsupported ContourTrack state version {meta.get('version')!r}")
+        _check_state_meta(meta, _STATE_FORMAT, _STATE_VERSION, "ContourTrack")
         for key in ("points", "status", "occluded"):
             if key not in arrays:
                 raise ValueError(f"arrays is missing {key!r}")

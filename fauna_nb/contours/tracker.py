@@ -44,7 +44,7 @@ from .propagate import (
 )
 from .quality import contour_confidence
 from .relax import _check_pos, relax_many
-from .track import ContourTrack, FrameStatus
+from .track import ContourTrack, FrameStatus, _track_list
 
 __all__ = ["TrackResult", "Tracker", "track"]
 
@@ -373,15 +373,8 @@ class Tracker:
         -------
         TrackResult
         """
-        tracks = [contours] if isinstance(contours, ContourTrack) else list(contours)
-        if not tracks:
-            raise ValueError("no contours to track")
+        tracks = _track_list(contours, ContourTrack, "contour", self.n_frames)
         for t in tracks:
-            if not isinstance(t, ContourTrack):
-                raise TypeError(f"contours must be ContourTrack objects; got {type(t).__name__}")
-            if t.n_frames != self.n_frames:
-                raise ValueError(f"contour {t.name!r} has {t.n_frames} frames; the video has "
-                                 f"{self.n_frames}")
             if not t.user_frames().size and not t.present_frames().size:
                 raise ValueError(f"contour {t.name!r} has no frames to track from")
         order, d = self._walk(frames, direction)

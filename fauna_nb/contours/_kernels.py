@@ -140,23 +140,29 @@ def _vertex_normal(p, closed, i):
     return -ty / L, tx / L
 
 
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _add_point_edge(p, closed, occ, gx, gy, pd, normal_only, w, F):
+    """Add ``w`` times the edge field sampled at each visible point (its normal part if asked)."""
+    for i in range(p.shape[0]):
+        if occ[i]:
+            continue
+        fx, fy, ok = _bilinear2(gx, gy, pd, p[i, 0], p[i, 1])
+        if not ok:
+            continue
+        if normal_only:
+            nx, ny = _vertex_normal(p, closed, i)
+            d = fx * nx + fy * ny
+            fx = d * nx
+            fy = d * ny
+        F[i, 0] += w * fx
+        F[i, 1] += w * fy
+
+
 @nb.njit(cache=True, fastmath=_FM)
 def _acc_edge(p, closed, occ, gx, gy, pd, sampling, normal_only, w, F):
     n = p.shape[0]
     if sampling == 0:
-        for i in range(n):
-            if occ[i]:
-                continue
-            fx, fy, ok = _bilinear2(gx, gy, pd, p[i, 0], p[i, 1])
-            if not ok:
-                continue
-            if normal_only:
-                nx, ny = _vertex_normal(p, closed, i)
-                d = fx * nx + fy * ny
-                fx = d * nx
-                fy = d * ny
-            F[i, 0] += w * fx
-            F[i, 1] += w * fy
+        _add_point_edge(p, closed, occ, gx, gy, pd, normal_only, w, F)
         return
     ne = n if closed else n - 1
     for k in range(ne):
@@ -307,40 +313,7 @@ def _acc_fused(p, closed, rest_len, rest_tot, relative, rest_cos, rest_sin, lbar
             _angle_force(a, i, b, e1x, e1y, e2x, e2y, l1, l2, E[a, 2] * E[i, 2], rest_cos[i],
                          rest_sin[i], lbar[i], w_ang, F)
     if w_edge != 0.0 and edge_points:
-        for i in range(n):
-            if occ[i]:
-                continue
-            fx, fy, ok = _bilinear2(gx, gy, pd, p[i, 0], p[i, 1])
-            if not ok:
-                continue
-            if normal_only:
-                # tangent p[i + 1] - p[i - 1] (one-sided at an open contour's ends)
-                if closed:
-                    a = i - 1 if i > 0 else n - 1
-                    tx = E[a, 0] + E[i, 0]
-                    ty = E[a, 1] + E[i, 1]
-                elif i == 0:
-                    tx = E[0, 0]
-                    ty = E[0, 1]
-                elif i == n - 1:
-                    tx = E[n - 2, 0]
-                    ty = E[n - 2, 1]
-                else:
-                    tx = E[i - 1, 0] + E[i, 0]
-                    ty = E[i - 1, 1] + E[i, 1]
-                L = math.sqrt(tx * tx + ty * ty)
-                if L < 1e-12:
-                    nx = 0.0
-                    ny = 0.0
-                else:
-                    nx = -ty / L
-                    ny = tx / L
-                d = fx * nx + fy * ny
-                fx = d * nx
-                fy = d * ny
-            F[i, 0] += w_edge * fx
-            F[i, 1] += w_edge * fy
-
+        _add_point_edge(p, closed, occ, gx, gy, pd, normal_only, w_edge, F)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=_FM)

@@ -34,12 +34,28 @@ Methods, in the same run:
 * ``OpenCV LK``: plain ``cv2.calcOpticalFlowPyrLK`` (its defaults: 21 px
   window, 3 levels) forward from each key frame through the distinct pictures.
 
-Run: ``python benchmarks/bench_tracking.py``
+Walking-horse stand-in (SYNTHETIC, for the held-out check "a modern side-view
+video of a walking horse, key frames every 20 frames"): the preset horse's
+walk (:func:`fauna_nb.capture.synthetic.horse_gait`) rendered by the CPU
+renderer (:func:`fauna_nb.capture.render.render_frames`: bay body, near-black
+lower legs, the far legs 20 % darker) at 30 fps, 640x360, 101 frames, the
+camera panning with 75 % of the horse's travel over a procedural sky-and-turf
+background (so the background moves behind the legs), Gaussian blur 0.7 px,
+pixel noise sigma 3, JPEG quality 85. Truth: 21 Horse-10-style landmarks
+(joint centres, hoof tips, eye, nose, poll, withers, hip, tail base) projected
+exactly; far-side landmarks are labelled also where a near leg hides them, as
+an expert would. Key frames every 20 frames; errors on the frames between.
+The render is cached in the system's temporary folder.
+
+Run: ``python benchmarks/bench_tracking.py [--skip-muybridge] [--skip-walk]``
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import os
+import tempfile
 import time
 import warnings
 
@@ -195,7 +211,149 @@ def proxy_table(image, points, spacing=20):
     return rows
 
 
-def main():
+WALK = {"n_frames": 101, "fps": 30.0, "size": (640, 360), "scale": 100.0, "follow": 0.75,
+        "blur": 0.7, "noise": 3.0, "jpeg": 85, "seed": 3}
+WALK_LANDMARKS = {"Nose": "nose@1.00", "Eye": "R_eye", "Poll": "skull", "Wither": "T1",
+                  "Hip": "pelvis", "Tailbase": "Cd1", "Shoulder": "RF_shoulder",
+                  "Elbow": "RF_elbow", "Stifle": "RH_stifle"}
+for _side, _s in (("Near", "R"), ("Off", "L")):  # the camera sees the horse's right side
+    WALK_LANDMARKS.update({
+        f"{_side}knee": f"{_s}F_carpus", f"{_side}frontfetlock": f"{_s}F_fetlock",
+        f"{_side}frontfoot": f"{_s}F_coffin@1.00", f"{_side}hindhock": f"{_s}H_hock",
+        f"{_side}hindfetlock": f"{_s}H_fetlock", f"{_side}hindfoot": f"{_s}H_coffin@1.00"})
+
+
+def _walk_background(width, height, pan_px, ground_y, rng) -> np.ndarray:
+    """Per-frame background ``(F, h, w, 3)``: a wide sky-and-turf texture panned by ``pan_px``."""
+    wide = width + int(np.ceil(pan_px.max())) + 8
+    noise = np.zeros((height, wide))
+    for step, amp in ((24, 1.0), (6, 0.6), (2, 0.3)):
+        coarse = cv2.GaussianBlur(rng.standard_normal((height // step + 2, wide // step + 2)),
+                                  (0, 0), 1.0)
+        noise += amp * cv2.resize(coarse, (wide, height), interpolation=cv2.INTER_CUBIC)
+    rows = np.arange(height)[:, None]
+    turf = (rows >= ground_y)[..., None]
+    base = np.where(turf, [118.0, 132.0, 84.0], [178.0, 192.0, 206.0])
+    img = base + np.where(turf, 26.0, 14.0) * (noise / noise.std())[..., None]
+    img = np.clip(img, 0, 255).astype(np.uint8)
+    return np.stack([cv2.warpAffine(img, np.float32([[1, 0, -p], [0, 1, 0]]), (width, height),
+                                    flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+                     for p in pan_px])
+
+
+def walk_standin(**overrides):
+    """The synthetic walking-horse video and its truth (see the module docstring).
+
+    Returns ``(frames (F, h, w, 3) uint8, truth (F, 21, 2) px, landmark names)``.
+    """
+    from fauna_nb.capture.camera import OrthographicCamera
+    from fauna_nb.capture.groundtruth import bone_point_tracks
+    from fauna_nb.capture.render import render_frames
+    from fauna_nb.capture.synthetic import horse_gait
+    from fauna_nb.model.motion import Motion
+
+    p = dict(WALK, **overrides)
+    key = hashlib.sha1(repr(sorted(p.items())).encode()).hexdigest()[:12]
+    cache = os.path.join(tempfile.gettempdir(), f"fauna_nb_bench_walk_{key}.npz")
+    names = list(WALK_LANDMARKS)
+    if os.path.exists(cache):
+        with np.load(cache) as z:
+            return z["frames"], z["truth"], names
+    g = horse_gait("walk", n_frames=p["n_frames"], fps=p["fps"])
+    x = g.motion.root_translation[:, 0]
+    pan = (x - x[0]) * p["follow"]  # metres the camera has panned
+    root = g.motion.root_translation.copy()
+    root[:, 0] -= pan
+    motion = Motion(g.motion.rotations, root, g.motion.fps)
+    w, h = p["size"]
+    cam = OrthographicCamera(scale=p["scale"], cx=170.0, cy=310.0)
+    rng = np.random.default_rng(p["seed"])
+    bg = _walk_background(w, h, pan * p["scale"], cam.project(np.zeros(3))[1], rng)
+    frames, _, _ = render_frames(g.skeleton, motion, cam, size=(w, h), background=bg)
+    tracks, _, _, point_names = bone_point_tracks(g.skeleton, motion, cam, fractions=(1.0,))
+    truth = tracks[:, [point_names.index(v) for v in WALK_LANDMARKS.values()]]
+    out = []
+    for f in frames:
+        f = cv2.GaussianBlur(f, (0, 0), p["blur"]).astype(np.float64)
+        f = np.clip(f + rng.normal(0, p["noise"], f.shape), 0, 255).astype(np.uint8)
+        ok, buf = cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, p["jpeg"]])
+        out.append(cv2.imdecode(buf, cv2.IMREAD_UNCHANGED))
+    frames = np.stack(out)
+    np.savez_compressed(cache, frames=frames, truth=truth)
+    return frames, truth, names
+
+
+def walk_table(spacing=20, sheet=None):
+    """Keypoints on the walking-horse stand-in, key frames every ``spacing`` frames."""
+    frames, truth, names = walk_standin()
+    n = len(frames)
+    keys = np.arange(0, n, spacing)
+    between = np.array([k for k in range(keys[-1]) if k not in set(keys)])
+    leg = np.array([any(w in nm for w in ("knee", "fetlock", "foot", "hock")) for nm in names])
+    kps = []
+    for j, nm in enumerate(names):
+        kp = KeypointTrack(nm, n)
+        for k in keys:
+            kp.set_frame(int(k), truth[k, j])
+        kps.append(kp)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TrackingQualityWarning)
+        track_between_keys(frames, kps)
+    t_ours = time.perf_counter() - t0
+    est = np.array([k.points for k in kps]).transpose(1, 0, 2)
+    lin = np.array([linear(keys, truth[keys], k) for k in between])
+    lk = np.full_like(truth, np.nan)
+    t0 = time.perf_counter()
+    for a, b in zip(keys[:-1], keys[1:], strict=True):
+        lk[a + 1:b + 1] = lk_forward(frames, np.arange(n), truth[a], a, b)
+    t_lk = time.perf_counter() - t0
+    rows, lin_mean = [], None
+    for label, e, secs in (("fauna_nb between keys", est[between], t_ours),
+                           ("linear interpolation", lin, 0.0),
+                           ("OpenCV LK (forward)", lk[between], t_lk)):
+        err = np.linalg.norm(e - truth[between], axis=-1)
+        lin_mean = err.mean() if label.startswith("linear") else lin_mean
+        rows.append([f"every {spacing} frames", label, f"{err.mean():.2f}",
+                     f"{np.median(err):.2f}", f"{err[:, leg].mean():.2f}",
+                     f"{err[:, ~leg].mean():.2f}", f"{secs:.1f}"])
+    for r in rows:
+        r.insert(4, f"{100 * (1 - float(r[2]) / lin_mean):+.0f} %")
+    if sheet:
+        contact_sheet(frames, truth, est, between[::3][:8], sheet)
+    return rows
+
+
+def contact_sheet(frames, truth, est, show, path):
+    """PNG of some frames: truth green dots, tracked red rings, joined by a red line."""
+    tiles = []
+    for f in show:
+        im = cv2.cvtColor(frames[f], cv2.COLOR_RGB2BGR).copy()
+        for t, e in zip(truth[f], est[f], strict=True):
+            cv2.circle(im, tuple(int(v) for v in t), 3, (0, 255, 0), -1)
+            if np.isfinite(e).all():
+                cv2.circle(im, tuple(int(v) for v in e), 3, (0, 0, 255), 1)
+                cv2.line(im, tuple(int(v) for v in t), tuple(int(v) for v in e), (0, 0, 255), 1)
+        cv2.putText(im, str(int(f)), (10, 30), 0, 1, (0, 0, 0), 2)
+        tiles.append(im)
+    while len(tiles) % 4:
+        tiles.append(np.zeros_like(tiles[0]))
+    cv2.imwrite(path, np.vstack([np.hstack(tiles[i:i + 4]) for i in range(0, len(tiles), 4)]))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-muybridge", action="store_true", help="only the walk stand-in")
+    ap.add_argument("--skip-walk", action="store_true", help="no walking-horse stand-in")
+    ap.add_argument("--sheet", default=None, help="write a PNG contact sheet of the stand-in")
+    args = ap.parse_args(argv)
+    if not args.skip_walk:
+        print_table("Walking-horse stand-in (SYNTHETIC render, 30 fps, panning camera; truth "
+                    "exact), 21 landmarks, error between key frames (px)",
+                    ["key frames", "method", "mean", "median", "lower than linear", "legs", "body",
+                     "seconds"], walk_table(sheet=args.sheet))
+    if args.skip_muybridge:
+        return
     video = fauna_nb.data.race_horse()
     gt = read_dlc(fauna_nb.data.data_dir() / "race_horse_landmarks.csv",
                   likelihood_threshold=None)

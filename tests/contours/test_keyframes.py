@@ -7,7 +7,13 @@ from test_keypoints import textured_scene
 
 from fauna_nb.contours import ContourTrack, FrameStatus
 from fauna_nb.contours.contour import self_crossings
-from fauna_nb.contours.keyframes import blend_estimates, key_spans, track_between_keys
+from fauna_nb.contours.keyframes import (
+    blend_estimates,
+    blend_trusted,
+    key_spans,
+    track_between_keys,
+    trusted_prefix,
+)
 from fauna_nb.contours.keypoints import KeypointTrack
 from fauna_nb.video.distinct import distinct_frames
 
@@ -29,6 +35,47 @@ def test_blend_meets_both_keys_and_removes_drift():
     out, dis = blend_estimates(fw, bw, a, b, truth[a], truth[b], drift=False)
     np.testing.assert_allclose(out[:, 0], truth[1:4, 0] + np.array([1, 2, 3]) * [0.75, 0.5, 0.25])
     np.testing.assert_allclose(dis, [1, 2, 3])
+
+
+def test_trusted_prefix_stops_at_the_first_failed_step():
+    fb = np.array([0.2, 0.5, 3.0, 0.1, 0.1])
+    ncc = np.array([0.9, 0.9, 0.9, 0.9, 0.9])
+    np.testing.assert_array_equal(trusted_prefix(fb, ncc, fb=1.0, ncc_min=0.5),
+                                  [True, True, False, False, False])
+    ncc[0] = 0.1  # a bad appearance match fails the first step already
+    assert not trusted_prefix(fb, ncc, fb=1.0, ncc_min=0.5).any()
+    assert not trusted_prefix([np.nan], [0.9]).any()  # unknown error: not trusted
+
+
+def test_blend_trusted_takes_the_trusted_run_and_bridges_the_gap():
+    a, b = 0, 10
+    truth = np.column_stack([np.arange(11.0) ** 2 / 10, np.zeros(11)])  # accelerating
+    lost = np.array([50.0, 50.0])  # where a lost run ends up (the background)
+    fw = truth[1:].copy()
+    fw[4:] = lost  # forward right on frames 1..4, then lost
+    bw = truth[:-1].copy()
+    bw[:7] = lost  # backward right on frames 7..9, lost before
+    tf = np.arange(1, 11) <= 4
+    tb = np.arange(0, 10) >= 7
+    out, dis = blend_trusted(fw, bw, truth[a], truth[b], tf, tb)
+    np.testing.assert_allclose(out[:4], truth[1:5])  # the forward run where trusted
+    np.testing.assert_allclose(out[6:], truth[7:10])  # the backward run where trusted
+    # frames 5, 6: bridged linearly between frame 4 (forward) and frame 7 (backward)
+    np.testing.assert_allclose(out[4:6], truth[4] + np.outer([1 / 3, 2 / 3], truth[7] - truth[4]))
+    assert np.isnan(dis).all()  # the runs are never both trusted here
+    # the plain time blend of the same runs is pulled toward the lost positions
+    plain, _ = blend_estimates(fw, bw, a, b, truth[a], truth[b], drift=False)
+    assert np.abs(plain - truth[1:10]).max() > 10 * np.abs(out - truth[1:10]).max() + 1
+
+
+def test_blend_trusted_overlap_is_continuous_and_removes_drift():
+    a, b = 0, 6
+    truth = np.column_stack([np.arange(7.0), np.zeros(7)])
+    fw = truth[1:] + [[0.5 * t, 0] for t in range(1, 7)]  # drifts, trusted to the end
+    bw = truth[:-1].copy()
+    out, dis = blend_trusted(fw, bw, truth[a], truth[b], np.ones(6, bool), np.ones(6, bool))
+    np.testing.assert_allclose(out, truth[1:6], atol=1e-12)  # drift removed, runs agree
+    np.testing.assert_allclose(dis, 0.0, atol=1e-12)
 
 
 def _moving_keypoints(frames, offs, keys, starts):
@@ -131,3 +178,5 @@ def test_bad_input():
     k.set_frame(0, (50.0, 50.0))
     with pytest.raises(ValueError, match="frames"):
         track_between_keys(frames, [k], frames=range(0, 9))
+    with pytest.raises(ValueError, match="trust"):
+        track_between_keys(frames, [k], trust={"fb_px": 2.0})

@@ -446,7 +446,11 @@ def main(argv=None):
                                edges=SilhouetteEdges(video, ignore_below=GROUND_Y))
         t_sil = time.perf_counter() - t0
         nc = sum(int((t.quality.converged[labels[between]] == 0).sum()) for t in tracks)
-        flag_rows.append([f"every {spacing}", len(between) * len(tracks), nc,
+        missed = sum(int(((t.quality.converged[labels[between]] == 0)
+                          & ~np.isin(labels[between],
+                                     flagged.loc[flagged["name"] == t.name, "frame"])).sum())
+                     for t in tracks)
+        flag_rows.append([f"every {spacing}", len(between) * len(tracks), nc, missed,
                           int(flagged["frame"].isin(labels[between]).sum()),
                           len(between) * len(names),
                           int(flagged_kp["frame"].isin(labels[between]).sum())])
@@ -489,7 +493,8 @@ def main(argv=None):
                 ["key frames", "method", "mean", "median", "max", "seconds"],
                 proxy_table(np.ascontiguousarray(video[0]), gt.points[0]))
     print_table("Flagged frames between key frames (needs_attention, after the run)",
-                ["key frames", "contour-frames", "not converged", "contour-frames flagged",
+                ["key frames", "contour-frames", "not converged", "not converged, not flagged",
+                 "contour-frames flagged",
                  "keypoint-frames", "keypoint-frames flagged"], flag_rows)
 
 

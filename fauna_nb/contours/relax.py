@@ -15,7 +15,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from ._kernels import _relax_batch
+from ._kernels import _any_self_crossing, _relax_batch
 from .contour import as_points
 from .forces import ForceField, Forces, RestShape, rest_shape
 
@@ -35,13 +35,17 @@ class RelaxResult:
     residual : numpy.ndarray, shape (n_contours,), float
         Summed force magnitude at the final evaluation.
     converged : numpy.ndarray, shape (n_contours,), bool
-        ``residual < tol``.
+        ``residual < tol`` (False for an untangled contour).
+    untangled : numpy.ndarray, shape (n_contours,), bool
+        True where the relaxed contour crossed itself and its start was
+        returned instead (``untangle=True``).
     """
 
     points: list
     iterations: np.ndarray
     residual: np.ndarray
     converged: np.ndarray
+    untangled: np.ndarray | None = None
 
 
 def _check_pos(name, value, *, allow_zero=False):
@@ -54,7 +58,8 @@ def _check_pos(name, value, *, allow_zero=False):
 
 def relax_many(contours, field: ForceField, *, forces: Forces | None = None, rests=None,
                occluded=None, ref_hues=None, gravity_points=None, max_iter: int = 200,
-               tol: float = 0.05, step: float = 1.0, max_step: float = 1.0) -> RelaxResult:
+               tol: float = 0.05, step: float = 1.0, max_step: float = 1.0,
+               untangle: bool = True) -> RelaxResult:
     """Relax several contours on one frame in a single compiled call.
 
     Parameters
@@ -82,6 +87,10 @@ def relax_many(contours, field: ForceField, *, forces: Forces | None = None, res
         Pixels moved per unit force per iteration.
     max_step : float
         Largest move of a point in one iteration, pixels.
+    untangle : bool
+        Never return a self-crossing contour: where relaxation made a contour
+        that did not cross itself cross itself, its starting points are
+        returned instead (marked in ``untangled``, not converged).
 
     Returns
     -------
@@ -192,13 +201,22 @@ def relax_many(contours, field: ForceField, *, forces: Forces | None = None, res
                  forces._modes(), gp, step, max_step, tol, int(max_iter), F, M, E, out_iter,
                  out_res)
     out_pts = [pts[starts[j]:starts[j + 1]].copy() for j in range(k)]
-    return RelaxResult(out_pts, out_iter, out_res, out_res < tol)
+    conv = out_res < tol
+    untangled = np.zeros(k, dtype=bool)
+    if untangle:
+        for j in range(k):
+            if _any_self_crossing(out_pts[j], bool(closed[j])) and not _any_self_crossing(
+                    np.ascontiguousarray(pts_list[j], dtype=np.float64), bool(closed[j])):
+                out_pts[j] = np.array(pts_list[j], dtype=np.float64)
+                untangled[j] = True
+    conv &= ~untangled
+    return RelaxResult(out_pts, out_iter, out_res, conv, untangled)
 
 
 def relax(points, field: ForceField, *, closed: bool = False, forces: Forces | None = None,
           rest: RestShape | None = None, occluded=None, ref_hue=None, gravity_point=None,
-          max_iter: int = 200, tol: float = 0.05, step: float = 1.0, max_step: float = 1.0
-          ) -> tuple[np.ndarray, int, float]:
+          max_iter: int = 200, tol: float = 0.05, step: float = 1.0, max_step: float = 1.0,
+          untangle: bool = True) -> tuple[np.ndarray, int, float]:
     """Relax one contour on one frame.
 
     Parameters
@@ -209,8 +227,9 @@ def relax(points, field: ForceField, *, closed: bool = False, forces: Forces | N
         The frame's precomputed images.
     closed : bool
         Whether the contour is closed.
-    forces, max_iter, tol, step, max_step
-        See :func:`relax_many`.
+    forces, max_iter, tol, step, max_step, untangle
+        See :func:`relax_many` (by default a self-crossing result is replaced by
+        the starting points).
     rest : RestShape, optional
         Shape the internal forces restore; default the starting shape.
     occluded : array_like of bool, shape (n,), optional
@@ -228,5 +247,6 @@ def relax(points, field: ForceField, *, closed: bool = False, forces: Forces | N
                    occluded=None if occluded is None else [occluded],
                    ref_hues=None if ref_hue is None else [ref_hue],
                    gravity_points=None if gravity_point is None else [gravity_point],
-                   max_iter=max_iter, tol=tol, step=step, max_step=max_step)
+                   max_iter=max_iter, tol=tol, step=step, max_step=max_step,
+                   untangle=untangle)
     return r.points[0], int(r.iterations[0]), float(r.residual[0])

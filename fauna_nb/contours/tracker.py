@@ -506,7 +506,7 @@ class Tracker:
                         occluded=[work_occ[j][f - d] for j in active],
                         ref_hues=None if self.hue is None else [refs[j] for j in active],
                         max_iter=self.max_iter, tol=self.tol, step=self.step,
-                        max_step=self.max_step)
+                        max_step=self.max_step, untangle=False)  # untangled below
                     edge_img = np.asarray(self.edges[f])
                     secs = time.perf_counter() - t0
                     for m, j in enumerate(active):

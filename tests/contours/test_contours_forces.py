@@ -17,6 +17,7 @@ from fauna_nb.contours import (
     rest_shape,
     sample_hue,
 )
+from fauna_nb.contours.contour import self_crossings
 
 H, W = 80, 100
 
@@ -244,3 +245,18 @@ def test_one_patch_per_contour_matches_shared_field():
         np.testing.assert_allclose(p, q, atol=1e-5)
     with pytest.raises(ValueError, match="patches"):
         relax_many([(a, False)] * 3, per)
+
+
+def test_relax_never_returns_a_self_crossing_contour():
+    field = prepare_field(np.zeros((200, 200), np.float32), sigma=1.0)
+    x = np.linspace(40, 160, 30)
+    start = np.column_stack([x, 100 + 15 * np.sin((x - 40) / 10)])  # a wave, simple
+    push = only(gravity=1.0, gravity_mode="normal")  # folds the wave's crests over
+    folded, _, _ = relax(start, field, forces=push, max_iter=40, tol=0.0, untangle=False)
+    assert self_crossings(folded).size  # the scene does make a crossing
+    out, _, _ = relax(start, field, forces=push, max_iter=40, tol=0.0)
+    assert not self_crossings(out).size
+    np.testing.assert_array_equal(out, start)  # the start comes back instead
+    res = relax_many([(start, False), (start + [0, 50], False)], field, forces=push,
+                     max_iter=40, tol=0.0)
+    assert res.untangled.all() and not res.converged.any()

@@ -41,7 +41,9 @@ renderer (:func:`fauna_nb.capture.render.render_frames`: bay body, near-black
 lower legs, the far legs 20 % darker) at 30 fps, 640x360, 101 frames, the
 camera panning with 75 % of the horse's travel over a procedural sky-and-turf
 background (so the background moves behind the legs), Gaussian blur 0.7 px,
-pixel noise sigma 3, JPEG quality 85. Truth: 21 Horse-10-style landmarks
+pixel noise sigma 3, JPEG quality 85; a second clip pans with all of the
+travel (the horse stays put, the background slides) with noise 5 and another
+texture. Truth: 21 Horse-10-style landmarks
 (joint centres, hoof tips, eye, nose, poll, withers, hip, tail base) projected
 exactly; far-side landmarks are labelled also where a near leg hides them, as
 an expert would. Key frames every 20 frames; errors on the frames between.
@@ -283,9 +285,13 @@ def walk_standin(**overrides):
     return frames, truth, names
 
 
-def walk_table(spacing=20, sheet=None):
+WALK_VARIANTS = {"pan 75 %": {}, "pan 100 %, noise 5, seed 7": {"follow": 1.0, "noise": 5.0,
+                                                                 "seed": 7}}
+
+
+def walk_table(spacing=20, sheet=None, variant="pan 75 %"):
     """Keypoints on the walking-horse stand-in, key frames every ``spacing`` frames."""
-    frames, truth, names = walk_standin()
+    frames, truth, names = walk_standin(**WALK_VARIANTS[variant])
     n = len(frames)
     keys = np.arange(0, n, spacing)
     between = np.array([k for k in range(keys[-1]) if k not in set(keys)])
@@ -314,11 +320,11 @@ def walk_table(spacing=20, sheet=None):
                            ("OpenCV LK (forward)", lk[between], t_lk)):
         err = np.linalg.norm(e - truth[between], axis=-1)
         lin_mean = err.mean() if label.startswith("linear") else lin_mean
-        rows.append([f"every {spacing} frames", label, f"{err.mean():.2f}",
+        rows.append([variant, f"every {spacing} frames", label, f"{err.mean():.2f}",
                      f"{np.median(err):.2f}", f"{err[:, leg].mean():.2f}",
                      f"{err[:, ~leg].mean():.2f}", f"{secs:.1f}"])
     for r in rows:
-        r.insert(4, f"{100 * (1 - float(r[2]) / lin_mean):+.0f} %")
+        r.insert(5, f"{100 * (1 - float(r[3]) / lin_mean):+.0f} %")
     if sheet:
         contact_sheet(frames, truth, est, between[::3][:8], sheet)
     return rows
@@ -348,10 +354,13 @@ def main(argv=None):
     ap.add_argument("--sheet", default=None, help="write a PNG contact sheet of the stand-in")
     args = ap.parse_args(argv)
     if not args.skip_walk:
+        rows = []
+        for variant in WALK_VARIANTS:
+            rows += walk_table(sheet=args.sheet if not rows else None, variant=variant)
         print_table("Walking-horse stand-in (SYNTHETIC render, 30 fps, panning camera; truth "
                     "exact), 21 landmarks, error between key frames (px)",
-                    ["key frames", "method", "mean", "median", "lower than linear", "legs", "body",
-                     "seconds"], walk_table(sheet=args.sheet))
+                    ["clip", "key frames", "method", "mean", "median", "lower than linear",
+                     "legs", "body", "seconds"], rows)
     if args.skip_muybridge:
         return
     video = fauna_nb.data.race_horse()

@@ -129,3 +129,17 @@ def test_bad_input():
         track_keypoints(frames[:2], k, range(2))
     with pytest.raises(TypeError):
         track_keypoints(frames, ["k"], range(3))
+
+
+def test_dense_forward_backward_error_marks_the_step_that_went_wrong():
+    frames, offs = textured_scene(8)
+    rng = np.random.default_rng(5)
+    frames[5] = rng.integers(0, 256, frames[5].shape, dtype=np.uint8)  # a frame of noise
+    k = KeypointTrack.from_points("p", len(frames), 0, (110.0, 80.0))
+    track_keypoints(frames, k, range(5))  # smooth motion: every step checks out
+    assert (k.fb_error[1:5] < 0.5).all()
+    np.testing.assert_allclose(k.points[1:5], [110.0, 80.0] + offs[1:5], atol=0.5)
+    k.undo()
+    track_keypoints(frames, k, range(7))
+    assert k.fb_error[5] > 5 * max(k.fb_error[1:5].max(), 0.1)  # the noise frame stands out
+    assert k.confidence[5] < 0.5 * k.confidence[1:5].min()

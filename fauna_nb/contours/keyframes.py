@@ -119,7 +119,7 @@ def blend_estimates(forward, backward, a: int, b: int, key_a, key_b, *, drift: b
 
 #: when a keypoint run is trusted (see :func:`trusted_prefix`): forward-backward
 #: error at most ``fb`` px and appearance match (NCC) at least ``ncc``
-KEYPOINT_TRUST = {"fb": 1.5, "ncc": 0.6}
+KEYPOINT_TRUST = {"fb": 1.5, "ncc": 0.5}
 
 
 def trusted_prefix(fb_error, ncc, *, fb: float = KEYPOINT_TRUST["fb"],

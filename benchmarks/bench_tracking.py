@@ -184,12 +184,29 @@ def warped_clip(image, points, n_frames=61, seed=0):
 def proxy_table(image, points, spacing=20):
     """Keypoints on the warped clip, key frames every ``spacing`` frames (rows for the table)."""
     frames, truth = warped_clip(image, points)
+    between, methods = methods_every(frames, truth, spacing)
+    rows = []
+    for label, (e, secs) in methods.items():
+        err = np.linalg.norm(e - truth[between], axis=-1)
+        rows.append([f"every {spacing} frames", label, f"{err.mean():.2f}",
+                     f"{np.median(err):.2f}", f"{err.max():.1f}",
+                     f"{secs:.1f}" if label.startswith("fauna") else "-"])
+    return rows
+
+
+def methods_every(frames, truth, spacing, names=None):
+    """Key frames every ``spacing`` frames of a clip with full truth ``(F, m, 2)``.
+
+    Returns ``(between, {method: (estimates (len(between), m, 2), seconds)})`` for
+    fauna_nb between keys, linear interpolation and plain OpenCV LK.
+    """
     n = len(frames)
     keys = np.arange(0, n, spacing)
     between = np.array([k for k in range(keys[-1]) if k not in set(keys)])
+    names = names or [f"p{j}" for j in range(truth.shape[1])]
     kps = []
-    for j in range(len(points)):
-        kp = KeypointTrack(f"p{j}", n)
+    for j, nm in enumerate(names):
+        kp = KeypointTrack(nm, n)
         for k in keys:
             kp.set_frame(int(k), truth[k, j])
         kps.append(kp)
@@ -201,16 +218,12 @@ def proxy_table(image, points, spacing=20):
     est = np.array([k.points for k in kps]).transpose(1, 0, 2)
     lin = np.array([linear(keys, truth[keys], k) for k in between])
     lk = np.full_like(truth, np.nan)
+    t0 = time.perf_counter()
     for a, b in zip(keys[:-1], keys[1:], strict=True):
         lk[a + 1:b + 1] = lk_forward(frames, np.arange(n), truth[a], a, b)
-    rows = []
-    for label, e in (("fauna_nb between keys", est[between]), ("linear interpolation", lin),
-                     ("OpenCV LK (forward)", lk[between])):
-        err = np.linalg.norm(e - truth[between], axis=-1)
-        rows.append([f"every {spacing} frames", label, f"{err.mean():.2f}",
-                     f"{np.median(err):.2f}", f"{err.max():.1f}",
-                     f"{t_ours:.1f}" if label.startswith("fauna") else "-"])
-    return rows
+    t_lk = time.perf_counter() - t0
+    return between, {"fauna_nb between keys": (est[between], t_ours),
+                     "linear interpolation": (lin, 0.0), "OpenCV LK (forward)": (lk[between], t_lk)}
 
 
 WALK = {"n_frames": 101, "fps": 30.0, "size": (640, 360), "scale": 100.0, "follow": 0.75,
@@ -292,32 +305,10 @@ WALK_VARIANTS = {"pan 75 %": {}, "pan 100 %, noise 5, seed 7": {"follow": 1.0, "
 def walk_table(spacing=20, sheet=None, variant="pan 75 %"):
     """Keypoints on the walking-horse stand-in, key frames every ``spacing`` frames."""
     frames, truth, names = walk_standin(**WALK_VARIANTS[variant])
-    n = len(frames)
-    keys = np.arange(0, n, spacing)
-    between = np.array([k for k in range(keys[-1]) if k not in set(keys)])
     leg = np.array([any(w in nm for w in ("knee", "fetlock", "foot", "hock")) for nm in names])
-    kps = []
-    for j, nm in enumerate(names):
-        kp = KeypointTrack(nm, n)
-        for k in keys:
-            kp.set_frame(int(k), truth[k, j])
-        kps.append(kp)
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TrackingQualityWarning)
-        track_between_keys(frames, kps)
-    t_ours = time.perf_counter() - t0
-    est = np.array([k.points for k in kps]).transpose(1, 0, 2)
-    lin = np.array([linear(keys, truth[keys], k) for k in between])
-    lk = np.full_like(truth, np.nan)
-    t0 = time.perf_counter()
-    for a, b in zip(keys[:-1], keys[1:], strict=True):
-        lk[a + 1:b + 1] = lk_forward(frames, np.arange(n), truth[a], a, b)
-    t_lk = time.perf_counter() - t0
+    between, methods = methods_every(frames, truth, spacing, names)
     rows, lin_mean = [], None
-    for label, e, secs in (("fauna_nb between keys", est[between], t_ours),
-                           ("linear interpolation", lin, 0.0),
-                           ("OpenCV LK (forward)", lk[between], t_lk)):
+    for label, (e, secs) in methods.items():
         err = np.linalg.norm(e - truth[between], axis=-1)
         lin_mean = err.mean() if label.startswith("linear") else lin_mean
         rows.append([variant, f"every {spacing} frames", label, f"{err.mean():.2f}",
@@ -326,6 +317,8 @@ def walk_table(spacing=20, sheet=None, variant="pan 75 %"):
     for r in rows:
         r.insert(5, f"{100 * (1 - float(r[3]) / lin_mean):+.0f} %")
     if sheet:
+        est = np.full_like(truth, np.nan)
+        est[between] = methods["fauna_nb between keys"][0]
         contact_sheet(frames, truth, est, between[::3][:8], sheet)
     return rows
 

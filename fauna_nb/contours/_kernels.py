@@ -16,6 +16,12 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
+def _weights4(fx, fy):
+    """Bilinear weights of the corners (0, 0), (1, 0), (0, 1), (1, 1) at fraction ``(fx, fy)``."""
+    return (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
 def _bilinear2(a, b, pd, x, y):
     """Bilinear samples of two images at pixel coordinates (x, y).
 
@@ -32,12 +38,7 @@ def _bilinear2(a, b, pd, x, y):
         return 0.0, 0.0, False
     i = min(int(v), h - 2)
     j = min(int(u), w - 2)
-    fu = u - j
-    fv = v - i
-    w00 = (1.0 - fu) * (1.0 - fv)
-    w01 = fu * (1.0 - fv)
-    w10 = (1.0 - fu) * fv
-    w11 = fu * fv
+    w00, w01, w10, w11 = _weights4(u - j, v - i)
     k = base + i * w + j
     ra = w00 * a[k] + w01 * a[k + 1] + w10 * a[k + w] + w11 * a[k + w + 1]
     rb = w00 * b[k] + w01 * b[k + 1] + w10 * b[k + w] + w11 * b[k + w + 1]
@@ -454,12 +455,7 @@ def _bilinear_weights(x0, y0):
     """Integer corner ``(ix, iy)`` below ``(x0, y0)`` and the four bilinear weights."""
     ix = math.floor(x0)
     iy = math.floor(y0)
-    fx = x0 - ix
-    fy = y0 - iy
-    w00 = (1.0 - fx) * (1.0 - fy)
-    w01 = fx * (1.0 - fy)
-    w10 = (1.0 - fx) * fy
-    w11 = fx * fy
+    w00, w01, w10, w11 = _weights4(x0 - ix, y0 - iy)
     ix = int(ix)
     iy = int(iy)
     return ix, iy, w00, w01, w10, w11

@@ -388,7 +388,6 @@ def fit_pose(
     fixed = {i for i, s in enumerate(skeleton.segments) if s.group in set(fixed_groups)}
     rot = np.array(pose.rotations, dtype=float)
     trans = np.array(pose.root_translation, dtype=float)
-    parents = skeleton.parents
 
     # ---- stage 1: the trunk as a rigid body
     trunk_tg = [t for t in tg if t.segment in trunk_idx]
@@ -413,28 +412,8 @@ def fit_pose(
             rot[0, 0] = x[2]
 
     # ---- stage 2: the appendages, one group per first segment below the trunk
-    groups: dict[int, list[FitTarget]] = {}
-    for t in tg:
-        if t.segment in trunk_idx:
-            continue
-        path = []
-        i = t.segment
-        while i >= 0 and i not in trunk_idx:
-            path.append(i)
-            i = int(parents[i])
-        groups.setdefault(path[-1], []).append(t)
-    for group in groups.values():
-        movable: set[int] = set()
-        for t in group:
-            i = t.segment
-            own = np.linalg.norm(t.local) > 1e-12
-            while i >= 0 and i not in trunk_idx:
-                if (i != t.segment or own) and i not in fixed:
-                    movable.add(i)
-                i = int(parents[i])
-        segs = sorted(movable)
-        if not segs:
-            continue
+    for _, segs_arr, group in _appendage_groups(skeleton, tg, trunk_idx, fixed):
+        segs = [int(i) for i in segs_arr]
         params = [(i, k) for i in segs for k in comps]
         theta0 = np.array([rot[i, k] for i, k in params])
         box = [_limit_box(skeleton, i, k, limits) for i, k in params]
@@ -650,6 +629,14 @@ def starting_poses(skeleton: Skeleton, *, gaits: Sequence[str] | None = None,
     return out
 
 
+def _group_segment_names(skeleton: Skeleton, group: str) -> list[str]:
+    """Segments of one :data:`PROPORTION_GROUPS` entry (by anatomical group or name suffix)."""
+    keys = PROPORTION_GROUPS[group]
+    return [s.name for s in skeleton.segments
+            if s.group in keys or any(s.name.endswith(k) for k in keys if k.startswith("_")
+                                      or k[:2] in ("F_", "H_"))]
+
+
 def _scaled_skeleton(skeleton: Skeleton, factors: Mapping[str, float]) -> Skeleton:
     from fauna_nb.model import geometry
 
@@ -657,33 +644,70 @@ def _scaled_skeleton(skeleton: Skeleton, factors: Mapping[str, float]) -> Skelet
     for group, f in factors.items():
         if abs(f - 1.0) < 1e-9:
             continue
-        keys = PROPORTION_GROUPS[group]
-        names = [s.name for s in sk.segments
-                 if s.group in keys or any(s.name.endswith(k) for k in keys if k.startswith("_")
-                                           or k[:2] in ("F_", "H_"))]
+        names = _group_segment_names(sk, group)
         if names:
             sk = geometry.scale_supersegment(sk, names, float(f), keep_on_ground=False)
     return sk
 
 
+class _ScaledFK:
+    """Forward kinematics with supersegment length factors, without rebuilding the skeleton.
+
+    A factor ``f`` on a segment scales the along-axis (local z) component of
+    its children's rest translations and of the landmarks on it, as
+    :func:`fauna_nb.model.geometry.scale_supersegment` does.
+    """
+
+    def __init__(self, skeleton: Skeleton, groups: Sequence[str], tg: Sequence[FitTarget]):
+        from fauna_nb.model.kinematics import _AXES as _FK_AXES
+
+        self.groups = list(groups)
+        n = skeleton.n_segments
+        self.member = np.full(n, -1, dtype=np.intp)
+        for gi, g in enumerate(self.groups):
+            self.member[np.asarray(skeleton.indices(_group_segment_names(skeleton, g)),
+                                   dtype=np.intp)] = gi
+        self.rest = np.ascontiguousarray(skeleton.rest_matrices, dtype=float)
+        self.parents = np.ascontiguousarray(skeleton.parents, dtype=np.int64)
+        self.axes = np.array([_FK_AXES[c] for c in skeleton.euler_sequence], dtype=np.int64)
+        self.seg = np.array([t.segment for t in tg], dtype=np.intp)
+        self.loc = np.array([t.local for t in tg], dtype=float).reshape(-1, 3)
+        self.out = np.empty((1, n, 4, 4))
+
+    def points(self, logf, rot, trans) -> np.ndarray:
+        """World positions ``(n_targets, 3)`` with length factors ``exp(logf)``."""
+        from fauna_nb.model.kinematics import _fk_kernel
+
+        fseg = np.ones(len(self.member))
+        m = self.member >= 0
+        fseg[m] = np.exp(np.asarray(logf)[self.member[m]])
+        rest = self.rest.copy()
+        has = self.parents >= 0
+        rest[has, 2, 3] *= fseg[self.parents[has]]
+        _fk_kernel(rest, self.parents, np.ascontiguousarray(rot, dtype=float)[None],
+                   np.ascontiguousarray(trans, dtype=float)[None], self.axes, self.out)
+        w = self.out[0]
+        loc = self.loc.copy()
+        loc[:, 2] *= fseg[self.seg]
+        return np.einsum("nij,nj->ni", w[self.seg, :3, :3], loc) + w[self.seg, :3, 3]
+
+
 class _Problem:
     """Camera + trunk + appendage angles packed in one parameter vector."""
 
-    def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True, image=None):
+    def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True, image=None,
+                 groups=(), prop_stiffness=40.0, prop_bounds=(0.8, 1.25)):
         self.sk = skeleton
+        # supersegment log-length factors solved with the pose (the individual's build)
+        self.scaler = _ScaledFK(skeleton, groups, tg) if groups else None
+        self.ng = len(groups)
+        self.prop_stiffness = float(prop_stiffness)
+        self.prop_bounds = (float(np.log(prop_bounds[0])), float(np.log(prop_bounds[1])))
         self.image = image  # (OutsideTerm, weight) or None
         self.tg = tg
         self.px = np.array([t.pixel for t in tg])
         self.fit_cam = fit_cam
-        parents = skeleton.parents
-        movable: set[int] = set()
-        for t in tg:
-            i = t.segment
-            own = np.linalg.norm(t.local) > 1e-12
-            while i >= 0 and i not in trunk_idx:
-                if (i != t.segment or own) and i not in fixed:
-                    movable.add(i)
-                i = int(parents[i])
+        movable = _movable(skeleton, tg, trunk_idx, fixed)
         # the lumbosacral joint bends the croup against the back (gallop, jump)
         if "pelvis" in skeleton and any(t.segment == skeleton.index("pelvis") or
                                         self._below(t.segment, skeleton.index("pelvis"))
@@ -724,12 +748,14 @@ class _Problem:
         # the camera's scale only: its offset and the root translation would be one gauge
         head = [np.log(cam.scale)] if self.fit_cam else []
         return np.concatenate([head, [trans[0], trans[1], rot[0, 0]], rot[self.segs, 0],
-                               np.zeros(len(self.bends))])
+                               np.zeros(len(self.bends)), np.zeros(self.ng)])
 
     def bounds(self):
         nc = 1 if self.fit_cam else 0
-        lo = np.concatenate([[-np.inf] * nc, [-np.inf] * 3, self.lo_a, self.lo_b])
-        hi = np.concatenate([[np.inf] * nc, [np.inf] * 3, self.hi_a, self.hi_b])
+        lo = np.concatenate([[-np.inf] * nc, [-np.inf] * 3, self.lo_a, self.lo_b,
+                             [self.prop_bounds[0]] * self.ng])
+        hi = np.concatenate([[np.inf] * nc, [np.inf] * 3, self.hi_a, self.hi_b,
+                             [self.prop_bounds[1]] * self.ng])
         return lo, hi
 
     def unpack(self, x, cam, rot0, trans0):
@@ -743,16 +769,23 @@ class _Problem:
         rot[0, 0] = x[k + 2]
         na = len(self.segs)
         rot[self.segs, 0] = x[k + 3:k + 3 + na]
-        for b, idx in zip(x[k + 3 + na:], self.bends, strict=True):
+        nb = len(self.bends)
+        for b, idx in zip(x[k + 3 + na:k + 3 + na + nb], self.bends, strict=True):
             rot[idx, 0] = rot0[idx, 0] + b / len(idx)
         return cam, rot, trans
 
     def residual(self, x, cam, rot0, trans0, theta0):
         cam, rot, trans = self.unpack(x, cam, rot0, trans0)
-        d = cam.project(_world_points(self.sk, (rot, trans), self.tg)) - self.px
-        nb = len(self.bends)
-        bend = x[len(x) - nb:] if nb else np.zeros(0)
-        parts = [d.ravel(), self.prior * (rot[self.segs, 0] - theta0), _BEND_PRIOR * bend]
+        nb, ng = len(self.bends), self.ng
+        logf = x[len(x) - ng:] if ng else np.zeros(0)
+        if self.scaler is not None:
+            w = self.scaler.points(logf, rot, trans)
+        else:
+            w = _world_points(self.sk, (rot, trans), self.tg)
+        d = cam.project(w) - self.px
+        bend = x[len(x) - nb - ng:len(x) - ng] if nb else np.zeros(0)
+        parts = [d.ravel(), self.prior * (rot[self.segs, 0] - theta0), _BEND_PRIOR * bend,
+                 self.prop_stiffness * logf]
         if self.image is not None:
             term, weight = self.image
             parts.append(weight * term.residuals(self.sk, (rot, trans), cam))
@@ -782,8 +815,14 @@ def _solve(problem: _Problem, cam, pose: Pose, max_nfev: int):
                         args=(cam, rot0, trans0, theta0), max_nfev=max_nfev, xtol=1e-8,
                         ftol=1e-8)
     cam2, rot, trans = problem.unpack(res.x, cam, rot0, trans0)
-    d = np.linalg.norm(cam2.project(_world_points(problem.sk, (rot, trans), problem.tg))
-                       - problem.px, axis=1)
+    if problem.scaler is not None:
+        logf = res.x[len(res.x) - problem.ng:]
+        problem.factors = {g: float(np.exp(v)) for g, v in zip(problem.scaler.groups, logf,
+                                                                  strict=True)}
+        w = problem.scaler.points(logf, rot, trans)
+    else:
+        w = _world_points(problem.sk, (rot, trans), problem.tg)
+    d = np.linalg.norm(cam2.project(w) - problem.px, axis=1)
     return cam2, Pose(rot, trans), float(d.mean())
 
 
@@ -821,6 +860,23 @@ def _samples(skeleton):
     return t.segments, t.along
 
 
+def _movable(skeleton, tg, trunk_idx, fixed) -> set:
+    """Segments between the trunk and the targets whose angles move them.
+
+    A target on a joint (zero local offset) is not moved by its own segment's rotation.
+    """
+    parents = skeleton.parents
+    movable: set[int] = set()
+    for t in tg:
+        i = t.segment
+        own = np.linalg.norm(t.local) > 1e-12
+        while i >= 0 and i not in trunk_idx:
+            if (i != t.segment or own) and i not in fixed:
+                movable.add(i)
+            i = int(parents[i])
+    return movable
+
+
 def _appendage_groups(skeleton, tg, trunk_idx, fixed):
     """(first segment below the trunk, movable segment indices, targets) per appendage."""
     parents = skeleton.parents
@@ -836,14 +892,7 @@ def _appendage_groups(skeleton, tg, trunk_idx, fixed):
         groups.setdefault(path[-1], []).append(t)
     out = []
     for first, gtg in groups.items():
-        movable = set()
-        for t in gtg:
-            i = t.segment
-            own = np.linalg.norm(t.local) > 1e-12
-            while i >= 0 and i not in trunk_idx:
-                if (i != t.segment or own) and i not in fixed:
-                    movable.add(i)
-                i = int(parents[i])
+        movable = _movable(skeleton, gtg, trunk_idx, fixed)
         if movable:
             out.append((first, np.array(sorted(movable), dtype=np.intp), gtg))
     return out
@@ -1062,15 +1111,17 @@ def fit_keyframe(
     sk = sk0
     factors = {g: 1.0 for g in PROPORTION_GROUPS}
     if groups:
-        fac = {g: 1.0 for g in groups}
-        for _ in range(2):
-            fac, cam = _fit_proportions(sk0, p, cam, targets, fac, proportion_stiffness,
-                                        proportion_bounds)
-            sk = _scaled_skeleton(sk0, fac)
-            if img_term is not None:
-                from .image_evidence import OutsideTerm
+        # proportions and pose in one solve (alternating them stalls: a longer bone and a
+        # straighter joint trade off), then once more on the scaled skeleton with the image
+        prob = _Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera, groups=groups,
+                        prop_stiffness=proportion_stiffness, prop_bounds=proportion_bounds)
+        cam, p, _ = _solve(prob, cam, p, 600)
+        fac = prob.factors
+        sk = _scaled_skeleton(sk0, fac)
+        if img_term is not None:
+            from .image_evidence import OutsideTerm
 
-                img_term = (OutsideTerm(img_term[0].distance, *_samples(sk)), img_term[1])
+            img_term = (OutsideTerm(img_term[0].distance, *_samples(sk)), img_term[1])
             cam, p, _ = _solve(_Problem(sk, resolve_targets(sk, targets), trunk_idx, fixed,
                                         prior, fit_camera, image=img_term), cam, p, 400)
         factors.update(fac)

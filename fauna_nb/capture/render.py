@@ -489,27 +489,10 @@ def render_frames(
         sub = Motion(motion.rotations[idx], motion.root_translation[idx], motion.fps)
         w = forward_kinematics(skeleton, sub)[:, vols]
         light = _LIGHT / np.linalg.norm(_LIGHT)
-        _render_kernel(
-            np.ascontiguousarray(w[..., :3, :3]),
-            np.ascontiguousarray(w[..., :3, 3]),
-            shapes[vols],
-            rx[vols],
-            ry[vols],
-            z0[vols],
-            z1[vols],
-            vols.astype(np.int16),
-            kind,
-            scale,
-            cx,
-            cy,
-            dist,
-            width,
-            height,
-            light,
-            depth,
-            seg,
-            shade,
-        )
+        volumes = (shapes[vols], rx[vols], ry[vols], z0[vols], z1[vols], vols.astype(np.int16))
+        _render_kernel(np.ascontiguousarray(w[..., :3, :3]), np.ascontiguousarray(w[..., :3, 3]),
+                       *volumes, kind, scale, cx, cy, dist, width, height, light, depth, seg,
+                       shade)
     out = np.empty((n_out, height, width, 3), dtype=np.uint8)
     bg4 = np.ascontiguousarray(bg if bg.ndim == 4 else bg[None])
     _composite_kernel(seg, shade, colours, bg4, _AMBIENT, bool(shading), out)

@@ -15,9 +15,11 @@ frames). Every row is measured in this run:
 * ``pull, interpolated keypoints``: the same pull through keypoints
   interpolated linearly between the key frames' annotations (no information
   the key frames do not have);
-* ``subject calibration``: the key frames fitted by
+* ``calibrated``: the key frames fitted by
   :func:`fauna_nb.capture.subject_fit.fit_subject` (shared proportions and
-  landmark offsets), then the annotated-keypoint pull.
+  landmark offsets), then the two pulls; ``+ refit``: every between pose then
+  refitted to the same keypoints by ``fit_keyframe`` starting from the pull
+  (one start, the stride's camera).
 
 Muybridge's photographs come from a row of cameras, so each key frame has its
 own orthographic camera; between key frames the camera is interpolated. The
@@ -130,6 +132,30 @@ def _pull(sk, key_fits, keys, cam, tr, pts, n, mode):
     return poses, time.perf_counter() - t0
 
 
+def _refit(sk, poses, keys, cam, tr, pts, n, mode):
+    """Every between pose refitted to its frame's keypoints by fit_keyframe from ``poses``."""
+    from fauna_nb.capture.fit import fit_keyframe
+
+    track = np.array(pts, dtype=float)
+    if mode == "interpolated":
+        kk = keys + [n]
+        full = np.concatenate([track, track[:1]])
+        for j in range(track.shape[1]):
+            for c in range(2):
+                full[:, j, c] = np.interp(np.arange(n + 1), kk, full[kk, j, c])
+        track = full[:n]
+    out = list(poses)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for i in range(n):
+            if i in keys:
+                continue
+            out[i] = fit_keyframe(sk, _targets(tr, track, i), pose=poses[i], starts={},
+                                  camera=cam, fit_camera=False, warn_px=None).pose
+    return out, time.perf_counter() - t0
+
+
 def main(argv=None):
     from fauna_nb.capture.fit import fit_keyframe, starting_poses
     from fauna_nb.capture.keyframes import KeyFrames
@@ -188,6 +214,11 @@ def main(argv=None):
         poses, sec = _pull(sub.skeleton, sfits, keys, cam, tr, pts, n, mode)
         rows.append(_evaluate(f"calibrated + pull, {mode} kp", sub.skeleton, poses, cams, tr,
                               pts, labels, keys, sec + t_sub))
+        if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
+            best = (rows[-1], sub.skeleton, poses)
+        poses, sec2 = _refit(sub.skeleton, poses, keys, cam, tr, pts, n, mode)
+        rows.append(_evaluate(f"calibrated + pull + refit, {mode} kp", sub.skeleton, poses, cams,
+                              tr, pts, labels, keys, sec + sec2 + t_sub))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
             best = (rows[-1], sub.skeleton, poses)
     print()

@@ -8,7 +8,12 @@ three times). New: :func:`fauna_nb.capture.fit.fit_keyframe` (several starts,
 camera and pose together), without and with fitted proportions. Held-out:
 the same fit with the elbow, stifle, near knee and off hind hock withheld; the
 withheld points' distance to their labels in % of the body length (label
-distance Shoulder to Ischium).
+distance Shoulder to Ischium), and again with every third Horse-10 landmark
+withheld (with proportions). "seen only": the mean over the landmarks
+annotated as seen (likelihood 1; the others were estimated, 5-15 px by the
+data README). "calibrated on the clip": :func:`fauna_nb.capture.subject_fit.fit_subject`
+(proportions and landmark offsets shared by all the clip's frames, then every
+frame refitted).
 
 Run: ``python benchmarks/bench_keyframe_fit.py [--sheets DIR]`` (a few minutes).
 """
@@ -65,11 +70,17 @@ def main(argv=None):
     ap.add_argument("--sheets", default=None, help="folder for PNG contact sheets")
     ap.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     args = ap.parse_args(argv)
+    from fauna_nb.capture.landmark_maps import HORSE10_NAMES
+    from fauna_nb.capture.subject_fit import fit_subject
+
+    third = HORSE10_NAMES[2::3]
     sk = with_keypoint_landmarks(build_skeleton())
     rows = []
+    calib = []
     for clip, images, tr, labels in _clips():
         n = len(labels) if args.frames is None else min(args.frames, len(labels))
         fits = []
+        plain, tlist = [], []
         for k in range(n):
             t = _targets(tr, k)
             t0 = time.perf_counter()
@@ -82,17 +93,35 @@ def main(argv=None):
                 prop = fit_keyframe(sk, t, proportions=True, warn_px=None)
                 given = {n: xy for n, xy in t.items() if n not in WITHHELD}
                 held = fit_keyframe(sk, given, warn_px=None)
+                g3 = {n: xy for n, xy in t.items() if n not in third}
+                held3 = fit_keyframe(sk, g3, proportions=True, warn_px=None)
             body = float(np.linalg.norm(np.subtract(t["Shoulder"], t["Ischium"])))
             hres = target_residuals(held.skeleton, held.pose, held.camera,
                                     {n: t[n] for n in WITHHELD if n in t})
+            h3 = target_residuals(held3.skeleton, held3.pose, held3.camera,
+                                  {n: t[n] for n in third if n in t})
             worst = max(hres.values()) / body * 100.0
+            seen = [prop.residuals[nm] for j, nm in enumerate(tr.bodyparts)
+                    if nm in prop.residuals and tr.likelihood[k, j] >= 0.99]
             rows.append((clip, labels[k], len(t), base, new.mean_px, prop.mean_px,
-                         np.mean(list(hres.values())) / body * 100.0, worst, t1 - t0, t2 - t1))
+                         np.mean(list(hres.values())) / body * 100.0, worst,
+                         np.mean(list(h3.values())) / body * 100.0, float(np.mean(seen)),
+                         t1 - t0, t2 - t1))
+            plain.append(new)
+            tlist.append(t)
             fits.append((images[k], prop, t))
             print(f"{clip:12s} {labels[k]:3d} {len(t):2d} lm  today {base:6.2f}  "
                   f"fit_keyframe {new.mean_px:6.2f}  +proportions {prop.mean_px:6.2f}  "
-                  f"held-out mean {rows[-1][6]:5.1f} % worst {worst:5.1f} % body  "
+                  f"held-out mean {rows[-1][6]:5.1f} % worst {worst:5.1f} % body, every 3rd "
+                  f"{rows[-1][8]:5.1f} %  seen only {rows[-1][9]:5.2f} px  "
                   f"({t1 - t0:4.1f} s / {t2 - t1:4.1f} s)", flush=True)
+        # the individual: proportions and landmark offsets shared by all the clip's frames
+        t0 = time.perf_counter()
+        sub = fit_subject(sk, tlist, rounds=2, fits=plain)
+        sec = time.perf_counter() - t0
+        calib.append((clip, sub.history[0], sub.mean_px, sec))
+        print(f"{clip}: subject calibration on its {n} frames {sub.history[0]:.2f} -> "
+              f"{sub.mean_px:.2f} px ({sec:.0f} s)", flush=True)
         if args.sheets:
             path = f"{args.sheets}/keyframe_fit_{clip.replace(' ', '_')}.png"
             import matplotlib
@@ -118,12 +147,15 @@ def main(argv=None):
             print("wrote", path)
     print()
     print("| clip | frames | today (px) | fit_keyframe (px) | + proportions (px) | "
-          "held-out mean / worst (% body) |")
-    print("|---|---|---|---|---|---|")
+          "+ proportions, seen landmarks only (px) | calibrated on the clip (px) | "
+          "held-out 4 joints mean / worst (% body) | held-out every 3rd, mean (% body) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    cal = {c[0]: c for c in calib}
     for clip in dict.fromkeys(r[0] for r in rows):
-        r = np.array([x[3:8] for x in rows if x[0] == clip], dtype=float)
+        r = np.array([x[3:10] for x in rows if x[0] == clip], dtype=float)
         print(f"| {clip} | {len(r)} | {r[:, 0].mean():.2f} | {r[:, 1].mean():.2f} | "
-              f"{r[:, 2].mean():.2f} | {r[:, 3].mean():.1f} / {r[:, 4].max():.1f} |")
+              f"{r[:, 2].mean():.2f} | {r[:, 6].mean():.2f} | {cal[clip][2]:.2f} | "
+              f"{r[:, 3].mean():.1f} / {r[:, 4].max():.1f} | {r[:, 5].mean():.1f} |")
 
 
 if __name__ == "__main__":

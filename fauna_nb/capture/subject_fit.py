@@ -40,6 +40,7 @@ from .fit import (
     PROPORTION_GROUPS,
     KeyframeFit,
     _scaled_skeleton,
+    _ScaledFK,
     fit_keyframe,
     resolve_targets,
 )
@@ -220,22 +221,16 @@ def fit_shared_proportions(skeleton: Skeleton, fits: Sequence, targets: Sequence
     pairs = [(f.pose, f.camera) if isinstance(f, KeyframeFit) else f for f in fits]
     nf, ng = len(pairs), len(groups)
     px = [np.array([g.pixel for g in resolve_targets(skeleton, t)]) for t in targets]
+    fks = [_ScaledFK(skeleton, groups, resolve_targets(skeleton, t)) for t in targets]
     cache: dict = {}
 
     def frame_points(xg):
         key = tuple(np.round(xg, 12))
         if key not in cache:
-            sk = _scaled_skeleton(skeleton, dict(zip(groups, np.exp(xg), strict=True)))
-            pts = []
-            for (pose, _), t in zip(pairs, targets, strict=True):
-                tg = resolve_targets(sk, t)
-                world = forward_kinematics(sk, pose)
-                seg = np.array([g.segment for g in tg], dtype=np.intp)
-                loc = np.array([g.local for g in tg])
-                pts.append(np.einsum("nij,nj->ni", world[seg, :3, :3], loc) + world[seg, :3, 3])
             if len(cache) > 64:
                 cache.clear()
-            cache[key] = pts
+            cache[key] = [fk.points(xg, p.rotations, p.root_translation)
+                          for fk, (p, _) in zip(fks, pairs, strict=True)]
         return cache[key]
 
     def fun(x):

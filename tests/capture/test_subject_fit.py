@@ -103,9 +103,9 @@ def test_shared_proportions_find_the_longer_forearm(skeleton, truth):
 
 def test_fit_subject_beats_the_preset_on_its_frames(skeleton, truth):
     _, poses, clicks = truth
-    starts = {"rest": Pose.rest(skeleton), **{ph: starting_poses(skeleton, gaits=["gallop"])[ph]
-                                              for ph in PHASES}}
-    sub = fit_subject(skeleton, clicks, rounds=2, starts=starts, camera=CAMERA)
+    lib = starting_poses(skeleton, gaits=["gallop"])
+    starts = {ph: lib[ph] for ph in PHASES}
+    sub = fit_subject(skeleton, clicks, rounds=1, starts=starts, camera=CAMERA)
     assert sub.history[-1] < sub.history[0]
     assert sub.mean_px < 0.6 * sub.history[0], sub.history
     assert sub.proportions["foreleg"] > 1.05

@@ -76,12 +76,14 @@ def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds):
                     for i in range(n)])
     is_key = np.isin(np.arange(n), keys)
     limb = [i for i, s in enumerate(sk.segments) if s.group in ("LF", "RF", "LH", "RH")]
-    at = 0
+    at, names = 0, []
     for i in limb:
         lo, hi = _x_box(sk, i)
         x = np.array([p.rotations[i][0] for p in poses[:n]])
         frac = float(((np.abs(x - lo) < np.radians(1)) | (np.abs(x - hi) < np.radians(1))).mean())
         at += frac > 0.2
+        if frac > 0.2:
+            names.append(f"{sk.segments[i].name} {frac:.0%}")
     truth = data.race_horse_contacts()
     ground = float(data.RACE_HORSE_GROUND_Y)
     err = {}
@@ -100,7 +102,8 @@ def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds):
                at_limit=f"{at}/{len(limb)}", contacts=err, seconds=seconds, per=per)
     print(f"{name:34s} all {row['mean']:6.2f}  key {row['key']:6.2f}  between "
           f"{row['between']:6.2f} px  joints >20% at a bound {row['at_limit']}  contact offsets "
-          + " ".join(f"{k} {v:g}" for k, v in err.items()) + f"  ({seconds:.1f} s)", flush=True)
+          + " ".join(f"{k} {v:g}" for k, v in err.items()) + f"  ({seconds:.1f} s)"
+          + (f"\n    at a bound: {', '.join(names)}" if names else ""), flush=True)
     return row
 
 

@@ -13,7 +13,8 @@ withheld (with proportions). "seen only": the mean over the landmarks
 annotated as seen (likelihood 1; the others were estimated, 5-15 px by the
 data README). "calibrated on the clip": :func:`fauna_nb.capture.subject_fit.fit_subject`
 (proportions and landmark offsets shared by all the clip's frames, then every
-frame refitted).
+frame refitted). "on a calibrated horse": two-fold, the horse calibrated on half
+of the clip's frames (all their labels), the landmarks withheld on the other half.
 
 Run: ``python benchmarks/bench_keyframe_fit.py [--sheets DIR]`` (a few minutes).
 """
@@ -119,7 +120,29 @@ def main(argv=None):
         t0 = time.perf_counter()
         sub = fit_subject(sk, tlist, rounds=2, fits=plain)
         sec = time.perf_counter() - t0
-        calib.append((clip, sub.history[0], sub.mean_px, sec))
+        # held-out on a calibrated horse, two-fold: calibrate on the even frames (all their
+        # labels), withhold every third landmark on the odd frames, and the other way round
+        h3c, h4c = [], []
+        for part in (0, 1):
+            train = [i for i in range(n) if i % 2 == part]
+            test = [i for i in range(n) if i % 2 != part]
+            cal = fit_subject(sk, [tlist[i] for i in train], rounds=2,
+                              fits=[plain[i] for i in train])
+            for i in test:
+                t = tlist[i]
+                body = float(np.linalg.norm(np.subtract(t["Shoulder"], t["Ischium"])))
+                for hidden, acc in ((third, h3c), (WITHHELD, h4c)):
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        f = fit_keyframe(cal.skeleton, {m: xy for m, xy in t.items()
+                                                        if m not in hidden}, warn_px=None)
+                    r = target_residuals(f.skeleton, f.pose, f.camera,
+                                         {m: t[m] for m in hidden if m in t})
+                    acc.append(np.mean(list(r.values())) / body * 100.0)
+        print(f"{clip}: held out on a horse calibrated on the other half of the frames: "
+              f"every 3rd {np.mean(h3c):.1f} %, the 4 joints {np.mean(h4c):.1f} % body",
+              flush=True)
+        calib.append((clip, sub.history[0], sub.mean_px, sec, np.mean(h4c), np.mean(h3c)))
         print(f"{clip}: subject calibration on its {n} frames {sub.history[0]:.2f} -> "
               f"{sub.mean_px:.2f} px ({sec:.0f} s)", flush=True)
         if args.sheets:
@@ -148,14 +171,16 @@ def main(argv=None):
     print()
     print("| clip | frames | today (px) | fit_keyframe (px) | + proportions (px) | "
           "+ proportions, seen landmarks only (px) | calibrated on the clip (px) | "
-          "held-out 4 joints mean / worst (% body) | held-out every 3rd, mean (% body) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "held-out 4 joints mean / worst (% body) | held-out every 3rd, mean (% body) | "
+          "held-out 4 joints / every 3rd on a calibrated horse (% body) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     cal = {c[0]: c for c in calib}
     for clip in dict.fromkeys(r[0] for r in rows):
         r = np.array([x[3:10] for x in rows if x[0] == clip], dtype=float)
         print(f"| {clip} | {len(r)} | {r[:, 0].mean():.2f} | {r[:, 1].mean():.2f} | "
               f"{r[:, 2].mean():.2f} | {r[:, 6].mean():.2f} | {cal[clip][2]:.2f} | "
-              f"{r[:, 3].mean():.1f} / {r[:, 4].max():.1f} | {r[:, 5].mean():.1f} |")
+              f"{r[:, 3].mean():.1f} / {r[:, 4].max():.1f} | {r[:, 5].mean():.1f} | "
+              f"{cal[clip][4]:.1f} / {cal[clip][5]:.1f} |")
 
 
 if __name__ == "__main__":

@@ -93,6 +93,7 @@ def with_landmark_offsets(skeleton: Skeleton, offsets: Mapping[str, Sequence[flo
     Returns
     -------
     Skeleton
+        Same segments; the named landmarks moved, the others as they were.
 
     Raises
     ------

@@ -8,19 +8,24 @@ own.
 
 Every action of the widgets is a method here, so everything done with the
 mouse can also be done from a notebook cell. Widgets subscribe with
-:meth:`Project.observe` and are told which parts changed (a set of words such
-as ``{"frame"}`` or ``{"contours"}``); they hold no state of their own. The
-view state they share (current frame, selected contour and joint, editing
-mode, displayed layer, the contour being drawn, the errors raised in
-callbacks) lives in :attr:`Project.view`.
+:meth:`Project.observe` and are told which parts changed (a set of words of
+:class:`~fauna_nb.view.Event`, such as ``{"frame"}`` or ``{"contours"}``).
+
+The Project holds no view state. What the widgets share (current frame,
+selected contour and joint, editing mode, displayed layer, the contour being
+drawn, the errors raised in callbacks) is a :class:`~fauna_nb.view.ViewState`
+(:func:`fauna_nb.view.shared_view`); the methods take their frame explicitly.
+``frame=None`` still means "the frame the studio shows" (0 when no view is
+open), and :attr:`Project.view`, :meth:`set_frame`, :meth:`select`,
+:meth:`select_joint`, :meth:`set_mode`, :meth:`set_layer`, :meth:`add_point`
+without a contour and :meth:`reporting_errors` still work through that shared
+view, with a ``DeprecationWarning``.
 """
 
 from __future__ import annotations
 
-import contextlib
-import traceback
+import warnings
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -33,13 +38,10 @@ from .model.kinematics import forward_kinematics
 from .model.motion import Motion, Pose
 from .model.skeleton import Skeleton
 from .model.validation import check_skeleton
+from .video.base import check_frame_index
+from .view import LAYERS, MODES, Event, Layer, ViewState, shared_view
 
 __all__ = ["Project", "ViewState", "MODES", "LAYERS"]
-
-#: editing modes of the frame canvas
-MODES = ("add", "edit", "rotate", "delete", "pan")
-#: displayed image layers
-LAYERS = ("original", "processed")
 #: colours given to new contours in turn
 PALETTE = (
     "#ff8800",
@@ -53,22 +55,11 @@ PALETTE = (
     "#80ff40",
     "#ffffff",
 )
-SCHEMA_VERSION = 1
 
 
-@dataclass
-class ViewState:
-    """What the widgets share: current frame, selection, mode, layer, draft, errors."""
-
-    frame: int = 0
-    selected: str | None = None
-    joint: str | None = None
-    mode: str = "add"
-    layer: str = "original"
-    draft: list = field(default_factory=list)
-    errors: list = field(default_factory=list)
-
-
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"Project.{old} is deprecated (the Project holds no view state): use {new}",
+                  DeprecationWarning, stacklevel=3)
 
 
 class Project:
@@ -125,7 +116,7 @@ class Project:
         self.hidden: dict[str, np.ndarray] = {}  # name -> (n_frames, n_points) bool
         self.pull_settings = None
         self.provenance: list[dict] = []
-        self.view = ViewState()
+        self._view: ViewState | None = None  # the widgets' shared view, see fauna_nb.view
         self._observers: list[Callable[[set[str]], None]] = []
         self._edit_marks: dict[str, int] = {}
         self.keypoints: dict = {}  # name -> KeypointTrack
@@ -143,27 +134,22 @@ class Project:
         """Stop calling ``callback``."""
         self._observers = [c for c in self._observers if c is not callback]
 
-    def _notify(self, *what: str) -> None:
-        words = set(what)
+    def _notify(self, *what: str | Event) -> None:
+        words = {str(w) for w in what}
         for cb in list(self._observers):
             cb(words)
 
-    @contextlib.contextmanager
-    def reporting_errors(self):
-        """Run a widget callback; an exception is recorded in ``view.errors`` and shown.
+    # ------------------------------------------------------------------ view (deprecated)
+    @property
+    def view(self) -> ViewState:
+        """Deprecated: the widgets' shared view (:func:`fauna_nb.view.shared_view`)."""
+        _deprecated("view", "fauna_nb.view.shared_view(project) or studio.session.view")
+        return shared_view(self)
 
-        Widgets wrap every callback in this, so a mistake (a bad click, a
-        failed tracking run) appears in the app instead of vanishing in the
-        kernel log. The error is also kept, with its traceback, in
-        ``view.errors``.
-        """
-        try:
-            yield
-        except Exception as exc:  # noqa: BLE001 - shown to the user, not swallowed
-            self.view.errors.append(f"{type(exc).__name__}: {exc}")
-            self.view.errors[:] = self.view.errors[-20:]
-            self._last_traceback = traceback.format_exc()
-            self._notify("errors")
+    def reporting_errors(self):
+        """Deprecated: :meth:`fauna_nb.view.ViewState.reporting_errors` of the shared view."""
+        _deprecated("reporting_errors", "shared_view(project).reporting_errors()")
+        return shared_view(self).reporting_errors()
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -190,14 +176,15 @@ class Project:
         self.camera = camera
         self._notify("camera")
 
+    def check_frame(self, frame: int) -> int:
+        """``frame`` as an ``int`` in ``0..n_frames-1``; TypeError/IndexError otherwise."""
+        return check_frame_index(frame, self.n_frames, negative=False)
+
     def _check_frame(self, frame: int | None) -> int:
+        """A frame argument: None is the shared view's frame (0 without a view)."""
         if frame is None:
-            return self.view.frame
-        if isinstance(frame, bool) or not isinstance(frame, (int, np.integer)):
-            raise TypeError(f"frame must be an integer, got {type(frame).__name__}")
-        if not 0 <= frame < self.n_frames:
-            raise IndexError(f"frame {frame} is out of range 0..{self.n_frames - 1}")
-        return int(frame)
+            return self._view.frame if self._view is not None else 0
+        return self.check_frame(frame)
 
     def initial_motion(self) -> Motion:
         """The motion from the key frames alone (rest pose when there are none)."""
@@ -242,10 +229,16 @@ class Project:
         return self.camera.project(np.concatenate(pts))
 
     # ------------------------------------------------------------------ images
-    def display_image(self, frame: int | None = None) -> np.ndarray:
-        """The image shown for a frame: RGB ``uint8 (h, w, 3)`` or processed ``uint8 (h, w)``."""
+    def display_image(self, frame: int | None = None, *, layer: Layer | str | None = None
+                      ) -> np.ndarray:
+        """The image of a frame: RGB ``uint8 (h, w, 3)`` or processed ``uint8 (h, w)``.
+
+        ``layer`` is one of :data:`LAYERS`; by default the shared view's layer.
+        """
         f = self._check_frame(frame)
-        if self.view.layer == "processed":
+        if layer is None:
+            layer = self._view.layer if self._view is not None else Layer.ORIGINAL
+        if Layer(layer) is Layer.PROCESSED:
             img = self._processed[f]
             if img.dtype != np.uint8:
                 img = np.clip(np.asarray(img, np.float32) * 255.0, 0, 255).astype(np.uint8)
@@ -262,44 +255,31 @@ class Project:
         self._processed = pipeline.on(self.video)
         self._notify("pipeline")
 
-    # ------------------------------------------------------------------ view
+    # ------------------------------------------------------------------ view (deprecated)
     def set_frame(self, frame: int) -> None:
-        """Make ``frame`` the current frame."""
-        f = self._check_frame(frame)
-        if f != self.view.frame:
-            self.view.frame = f
-            self.view.draft.clear()
-            self._notify("frame")
+        """Deprecated: :meth:`fauna_nb.view.ViewState.set_frame` of the shared view."""
+        _deprecated("set_frame", "shared_view(project).set_frame(frame)")
+        shared_view(self).set_frame(frame)
 
     def select(self, name: str | None) -> None:
-        """Select a contour by name (None: nothing selected, the next click starts a new one)."""
-        if name is not None:
-            self._track(name)
-        self.view.selected = name
-        self.view.draft.clear()
-        self._notify("selection")
+        """Deprecated: :meth:`fauna_nb.view.ViewState.select` of the shared view."""
+        _deprecated("select", "shared_view(project).select(name)")
+        shared_view(self).select(name)
 
     def select_joint(self, name: str | None) -> None:
-        """Select a model segment (for posing)."""
-        if name is not None:
-            self.skeleton.index(name)
-        self.view.joint = name
-        self._notify("selection_joint")
+        """Deprecated: :meth:`fauna_nb.view.ViewState.select_joint` of the shared view."""
+        _deprecated("select_joint", "shared_view(project).select_joint(name)")
+        shared_view(self).select_joint(name)
 
     def set_mode(self, mode: str) -> None:
-        """Editing mode of the canvas: one of :data:`MODES`."""
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        self.view.mode = mode
-        self.view.draft.clear()
-        self._notify("mode")
+        """Deprecated: :meth:`fauna_nb.view.ViewState.set_mode` (one of :data:`MODES`)."""
+        _deprecated("set_mode", "shared_view(project).set_mode(mode)")
+        shared_view(self).set_mode(mode)
 
     def set_layer(self, layer: str) -> None:
-        """Show the original frames or the preprocessed ones: one of :data:`LAYERS`."""
-        if layer not in LAYERS:
-            raise ValueError(f"layer must be one of {LAYERS}, got {layer!r}")
-        self.view.layer = layer
-        self._notify("layer")
+        """Deprecated: :meth:`fauna_nb.view.ViewState.set_layer` (one of :data:`LAYERS`)."""
+        _deprecated("set_layer", "shared_view(project).set_layer(layer)")
+        shared_view(self).set_layer(layer)
 
     # ------------------------------------------------------------------ contours
     def _track(self, name: str) -> ContourTrack:
@@ -317,7 +297,7 @@ class Project:
         closed: bool = False,
         color: str | None = None,
     ) -> ContourTrack:
-        """Add a contour drawn in one frame and select it.
+        """Add a contour drawn in one frame (selected in the shared view, if any).
 
         Parameters
         ----------
@@ -326,7 +306,7 @@ class Project:
         name : str, optional
             Unique name; ``"contour1"``, ``"contour2"`` ... by default.
         frame : int, optional
-            Frame where it is drawn; the current frame by default.
+            Frame where it is drawn; the shared view's frame by default.
         """
         f = self._check_frame(frame)
         if name is None:
@@ -339,9 +319,9 @@ class Project:
         color = color or PALETTE[len(self.tracks) % len(PALETTE)]
         track = ContourTrack.from_points(name, self.n_frames, f, points, closed=closed, color=color)
         self.tracks[name] = track
-        self.view.selected = name
-        self.view.draft.clear()
-        self._notify("contours", "selection")
+        if self._view is not None:
+            self._view.contour_added(name)
+        self._notify(Event.CONTOURS, Event.SELECTION)
         return track
 
     def remove_contour(self, name: str) -> ContourTrack:
@@ -349,31 +329,36 @@ class Project:
         track = self.tracks.pop(self._track(name).name)
         self.anchors.pop(name, None)
         self.hidden.pop(name, None)
-        if self.view.selected == name:
-            self.view.selected = None
-        self._notify("contours", "anchors", "selection")
+        if self._view is not None:
+            self._view.contour_removed(name)
+        self._notify(Event.CONTOURS, Event.ANCHORS, Event.SELECTION)
         return track
+
+    def append_point(self, name: str, xy, *, frame: int | None = None) -> None:
+        """Append a control point ``(x, y)`` (pixels) to a contour after its last point."""
+        xy = np.asarray(xy, dtype=float)
+        if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+            raise ValueError(f"a point must be finite (x, y) pixels, got {xy!r}")
+        self._edit(name, True, lambda t, fr: t.insert_point(fr, t.n_points - 1, xy), frame)
 
     def add_point(self, xy, *, name: str | None = None, frame: int | None = None) -> None:
         """Add a point where the user clicked.
 
-        With a contour selected that exists in the frame, the point is
-        appended to it (after its last point). Otherwise the point starts a
-        draft; the second draft point creates a new contour.
+        With ``name`` a contour that exists in the frame, the point is appended
+        to it (:meth:`append_point`). Otherwise (deprecated: the draft is view
+        state) the click goes to the shared view's
+        :meth:`~fauna_nb.view.ViewState.add_point`.
         """
         f = self._check_frame(frame)
-        xy = np.asarray(xy, dtype=float)
-        if xy.shape != (2,) or not np.all(np.isfinite(xy)):
-            raise ValueError(f"a point must be finite (x, y) pixels, got {xy!r}")
-        name = name if name is not None else self.view.selected
         if name is not None and self._track(name).has_frame(f):
-            self._edit(name, True, lambda t, fr: t.insert_point(fr, t.n_points - 1, xy), f)
+            self.append_point(name, xy, frame=f)
             return
-        self.view.draft.append(xy.tolist())
-        if len(self.view.draft) >= 2:
-            self.new_contour(np.array(self.view.draft), frame=f)
-        else:
-            self._notify("draft")
+        _deprecated("add_point without a contour present in the frame",
+                    "shared_view(project).add_point(xy) (the draft is view state)")
+        view = shared_view(self)
+        if view.frame != f:
+            view.set_frame(f)
+        view.add_point(xy, name=name)
 
     def move_point(
         self, name: str, index: int, xy, *, frame: int | None = None, record: bool = True
@@ -431,12 +416,13 @@ class Project:
             self._track(name).squash_undo(mark)
 
     def undo(self, name: str | None = None) -> str | None:
-        """Undo the last edit of a contour (the selected one by default)."""
-        name = name if name is not None else self.view.selected
+        """Undo the last edit of a contour (by default the one selected in the shared view)."""
+        if name is None:
+            name = self._view.selected if self._view is not None else None
         if name is None:
             return None
         label = self._track(name).undo()
-        self._notify("contours")
+        self._notify(Event.CONTOURS)
         return label
 
     def frame_status(self, name: str, frame: int | None = None) -> str:
@@ -541,7 +527,7 @@ class Project:
         if use_distinct or predict == "model" or not tracks:
             return self._track_stepwise(tracks, kps, start, stop, direction, predict,
                                         use_distinct, progress, warn, kwargs)
-        start = self.view.frame if start is None else self._check_frame(start)
+        start = self._check_frame(start)
         if stop is None:
             stop = self.n_frames - 1 if direction == "forward" else 0
         frames = range(start, stop + 1) if direction == "forward" else range(start, stop - 1, -1)
@@ -596,7 +582,7 @@ class Project:
         from .contours.quality import warn_attention
 
         n = self.n_frames
-        start = self.view.frame if start is None else self._check_frame(start)
+        start = self._check_frame(start)
         if stop is None:
             stop = n - 1 if direction == "forward" else 0
         d = 1 if direction == "forward" else -1
@@ -867,7 +853,7 @@ class Project:
         """
         from .contours.quality import next_attention_frame
 
-        f = self.view.frame if frame is None else self._check_frame(frame)
+        f = self._check_frame(frame)
         return next_attention_frame(self._attention_tracks(names), f,
                                     min_confidence=min_confidence)
 
@@ -1059,7 +1045,7 @@ class Project:
         from .capture.overlay import contact_sheet
 
         if frames is None:
-            frames = [self.view.frame]
+            frames = [self._check_frame(None)]
         elif np.isscalar(frames):
             frames = [int(frames)]
         frames = [self._check_frame(int(f)) for f in frames]
@@ -1171,13 +1157,11 @@ class Project:
         )
         self.motion = result.motion
         self.residuals = np.asarray(result.residuals)
-        hidden = getattr(result, "hidden", None)
-        if hidden is not None:
-            k = 0
-            for n in names:
-                m = self.tracks[n].n_points
-                self.hidden[n] = np.asarray(hidden)[:, k : k + m]
-                k += m
+        k = 0
+        for n in names:
+            m = self.tracks[n].n_points
+            self.hidden[n] = np.asarray(result.hidden)[:, k : k + m]
+            k += m
         self.provenance.append({"step": "pull", "method": method, "contours": names})
         self._notify("motion")
         return result
@@ -1202,7 +1186,6 @@ class Project:
         """
         from .motion import motion_to_dataframe
 
-        flags = None
         kf = np.zeros(self.n_frames, bool)
         kf[self.keyframe_frames()] = True
         af = np.zeros(self.n_frames, bool)

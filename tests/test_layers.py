@@ -15,7 +15,7 @@ import fauna_nb
 
 PACKAGE = Path(fauna_nb.__file__).resolve().parent
 CORE = ("model", "video", "image", "contours", "capture", "motion", "io", "data")
-UPPER = ("project", "project_io", "batch", "cli", "demo", "widgets")
+UPPER = ("view", "project", "project_io", "batch", "cli", "demo", "widgets")
 #: part -> parts it may import (the package root ``fauna_nb`` itself is lazy and allowed)
 ALLOWED = {
     "model": set(),
@@ -26,12 +26,13 @@ ALLOWED = {
     "motion": {"model"},
     "io": {"model", "video", "image", "contours", "capture", "motion"},
     "data": {"io", "video", "model"},
+    "view": set(),
     "project_io": {*CORE},
-    "project": {*CORE, "project_io"},
-    "batch": {*CORE, "project", "project_io", "demo"},
-    "demo": {*CORE, "project", "project_io"},
-    "cli": {*CORE, "project", "project_io", "batch", "demo"},
-    "widgets": {*CORE, "project", "project_io"},
+    "project": {*CORE, "project_io", "view"},
+    "batch": {*CORE, "project", "project_io", "demo", "view"},
+    "demo": {*CORE, "project", "project_io", "view"},
+    "cli": {*CORE, "project", "project_io", "batch", "demo", "view"},
+    "widgets": {*CORE, "project", "project_io", "view"},
 }
 
 

@@ -7,25 +7,10 @@ import operator
 import numpy as np
 
 from fauna_nb.video import DEFAULT_FPS, FrameCache, VideoSource, open_video
+from fauna_nb.video.base import check_frame_index
 from fauna_nb.video.cache import CacheInfo, bytes_from_mb
 
 __all__ = ["ProcessedVideo", "as_video", "check_frame_index", "frame_indices"]
-
-
-def check_frame_index(index, n_frames: int) -> int:
-    """Validate a frame index against ``n_frames`` (negative counts from the end)."""
-    if isinstance(index, (bool, np.bool_)):
-        raise TypeError(f"frame index must be an int, got {type(index).__name__}")
-    try:
-        i = operator.index(index)
-    except TypeError:
-        raise TypeError(f"frame index must be an int, got {type(index).__name__}") from None
-    if not -n_frames <= i < n_frames:
-        raise IndexError(
-            f"frame index {i} is out of range for a video of {n_frames} frames "
-            f"(valid: 0..{n_frames - 1}, or -{n_frames}..-1 from the end)"
-        )
-    return i % n_frames
 
 
 class _FrameSequence:

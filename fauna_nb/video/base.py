@@ -11,7 +11,46 @@ import numpy as np
 
 from fauna_nb.video.cache import CacheInfo, FrameCache, bytes_from_mb
 
-__all__ = ["VideoSource", "check_fps"]
+__all__ = ["VideoSource", "check_fps", "check_frame_index"]
+
+
+def check_frame_index(index, n_frames: int, *, negative: bool = True,
+                      slices: bool = False) -> int:
+    """The one frame-index check of the package: ``index`` as an int in ``0..n_frames-1``.
+
+    Parameters
+    ----------
+    index : int
+        Frame index (any integer type; not a bool).
+    n_frames : int
+        Number of frames.
+    negative : bool
+        Accept ``-n_frames..-1``, counted from the end (sequence indexing: videos,
+        processed videos). Frames of the work (a Project's, a track's) pass False.
+    slices : bool
+        Only for the error message: the caller also takes slices.
+
+    Raises
+    ------
+    TypeError
+        ``index`` is not an integer.
+    IndexError
+        ``index`` is out of range; the message names the valid range.
+    """
+    kinds = "an int or a slice" if slices else "an int"
+    if isinstance(index, (bool, np.bool_)):
+        raise TypeError(f"frame index must be {kinds}, got {type(index).__name__}")
+    try:
+        i = operator.index(index)
+    except TypeError:
+        raise TypeError(f"frame index must be {kinds}, got {type(index).__name__}") from None
+    lo = -n_frames if negative else 0
+    if not lo <= i < n_frames:
+        valid = f"0..{n_frames - 1}" + (f", or -{n_frames}..-1 from the end" if negative else "")
+        raise IndexError(
+            f"frame index {i} is out of range for a video of {n_frames} frames (valid: {valid})"
+        )
+    return i + n_frames if i < 0 else i
 
 
 def check_fps(fps, *, what: str = "fps") -> float:
@@ -130,21 +169,7 @@ class VideoSource(abc.ABC):
 
     # -- access ------------------------------------------------------------
     def _check_index(self, index) -> int:
-        if isinstance(index, (bool, np.bool_)):
-            raise TypeError(f"frame index must be an int or a slice, got {type(index).__name__}")
-        try:
-            i = operator.index(index)
-        except TypeError:
-            raise TypeError(
-                f"frame index must be an int or a slice, got {type(index).__name__}"
-            ) from None
-        n = len(self)
-        if not -n <= i < n:
-            raise IndexError(
-                f"frame index {i} is out of range for a video of {n} frames "
-                f"(valid: 0..{n - 1}, or -{n}..-1 from the end)"
-            )
-        return i + n if i < 0 else i
+        return check_frame_index(index, len(self), slices=True)
 
     def _check_open(self) -> None:
         if self._closed:

@@ -74,6 +74,7 @@ class FrameCanvas:
     def __init__(self, project, *, max_width: int = 960, session: StudioSession | None = None):
         self.project = project
         self.session = session if session is not None else StudioSession(project)
+        self.view = self.session.view  # frame, selection, mode, layer, draft (shared)
         w, h = project.video.width, project.video.height
         self._viewport = Viewport.fit((w, h), max_width)
         cw, ch = self._viewport.canvas_size
@@ -169,7 +170,7 @@ class FrameCanvas:
 
     def _jpeg_key(self, frame: int):
         vp = self._viewport
-        return (int(frame), self.project.view.layer, vp.zoom, vp.x0, vp.y0, vp.canvas_size)
+        return (int(frame), self.view.layer, vp.zoom, vp.x0, vp.y0, vp.canvas_size)
 
     def encode_frame(self, frame: int | None = None) -> bytes:
         """The frame as shown (layer, zoom and pan) encoded as JPEG, cached.
@@ -177,14 +178,14 @@ class FrameCanvas:
         The player calls this for the next frame while it waits for that
         frame's time, so showing it costs only the send.
         """
-        f = self.project.view.frame if frame is None else int(frame)
+        f = self.view.frame if frame is None else int(frame)
         key = self._jpeg_key(f)
         with self._jpeg_lock:
             data = self._jpeg.get(key)
             if data is not None:
                 self._jpeg.move_to_end(key)
                 return data
-        image = self.project.display_image(f)
+        image = self.project.display_image(f, layer=self.view.layer)
         cw, ch = self._viewport.canvas_size
         view = self._viewport.render(image, out=np.empty((ch, cw, 3), np.uint8))
         ok, buf = cv2.imencode(
@@ -208,7 +209,7 @@ class FrameCanvas:
         layer = self.widget[0]
         manager = getattr(layer, "_canvas_manager", None)
         if manager is None:  # pragma: no cover - another ipycanvas version
-            image = self.project.display_image()
+            image = self.project.display_image(self.view.frame, layer=self.view.layer)
             layer.put_image_data(self._viewport.render(image, out=self._frame_buffer), 0, 0)
             return
         manager.send_draw_command(
@@ -221,7 +222,7 @@ class FrameCanvas:
             layer = self.widget[1]
             layer.clear()
         vp = self._viewport
-        frame = self.project.view.frame
+        frame = self.view.frame
         skel = self.project.projected_skeleton(frame)
         if skel is not None:
             starts, ends = (vp.to_canvas(a) for a in skel)
@@ -243,7 +244,7 @@ class FrameCanvas:
             c = vp.to_canvas(pts[ok])
             status = self.project.frame_status(name, frame)
             layer.stroke_style = track.color
-            layer.line_width = 3 if name == self.project.view.selected else 2
+            layer.line_width = 3 if name == self.view.selected else 2
             layer.set_line_dash(STATUS_DASH.get(status, []))
             if len(c) > 1:
                 closed = bool(track.closed)
@@ -268,7 +269,7 @@ class FrameCanvas:
         """Draw the draft contour and the grabbed point on layer 2."""
         layer = self.widget[2]
         layer.clear()
-        draft = self.project.view.draft
+        draft = self.view.draft
         if draft:
             c = self._viewport.to_canvas(np.asarray(draft, float))
             layer.fill_style = "#ff3030"
@@ -287,9 +288,9 @@ class FrameCanvas:
         The selected contour wins a tie, so its points can be grabbed where
         contours cross.
         """
-        frame = self.project.view.frame
+        frame = self.view.frame
         best, best_d = None, PICK_RADIUS
-        names = sorted(self.project.tracks, key=lambda n: n != self.project.view.selected)
+        names = sorted(self.project.tracks, key=lambda n: n != self.view.selected)
         for name in names:
             pts = self.project.tracks[name].points[frame]
             ok = np.isfinite(pts).all(axis=1)
@@ -305,7 +306,7 @@ class FrameCanvas:
 
     def pick_contour(self, x: float, y: float):
         """Name of the contour whose polyline passes within the pick radius, or None."""
-        frame = self.project.view.frame
+        frame = self.view.frame
         p = np.array([x, y], float)
         for name, track in self.project.tracks.items():
             pts = track.points[frame]
@@ -327,7 +328,7 @@ class FrameCanvas:
 
     # ------------------------------------------------------------------ mouse
     def on_mouse_down(self, x: float, y: float) -> None:
-        """Mouse press (canvas pixels); what it does depends on ``project.view.mode``.
+        """Mouse press (canvas pixels); what it does depends on ``self.view.mode``.
 
         In every mode but delete, a press near an existing point grabs it and
         a drag moves it. Otherwise ``"add"`` adds a point to the selected
@@ -343,7 +344,7 @@ class FrameCanvas:
         if hit is None and session.mode in ("edit", "rotate"):
             contour = self.pick_contour(x, y)
         session.pointer = (x, y)
-        with self.project.reporting_errors():
+        with self.view.reporting_errors():
             drag = session.press(xy, hit, contour)
             if drag is not None:
                 drag["last"] = (x, y)
@@ -361,13 +362,15 @@ class FrameCanvas:
             return
         project = self.project
         lx, ly = drag["last"]
-        with project.reporting_errors():
+        frame = self.view.frame
+        with self.view.reporting_errors():
             if drag["kind"] == "point":
                 target = self._viewport.to_image([x, y]) + drag["offset"]
-                project.move_point(drag["name"], drag["index"], target, record=False)
+                project.move_point(drag["name"], drag["index"], target, frame=frame,
+                                   record=False)
             elif drag["kind"] == "contour":
                 d = (np.array([x, y]) - (lx, ly)) / self._viewport.zoom
-                project.translate_contour(drag["name"], d, record=False)
+                project.translate_contour(drag["name"], d, frame=frame, record=False)
             elif drag["kind"] == "rotate":
                 cx, cy = drag["centre"]
                 a0 = math.atan2(ly - cy, lx - cx)
@@ -376,6 +379,7 @@ class FrameCanvas:
                     drag["name"],
                     a1 - a0,
                     center=self._viewport.to_image(drag["centre"]),
+                    frame=frame,
                     record=False,
                 )
             elif drag["kind"] == "pan":
@@ -386,7 +390,7 @@ class FrameCanvas:
 
     def on_mouse_up(self, x: float, y: float) -> None:
         """Mouse release: finish a drag (one undo step for the whole drag)."""
-        with self.project.reporting_errors():
+        with self.view.reporting_errors():
             self.session.release()
         with _DRAW_LOCK, hold_canvas():
             self.draw_interaction()
@@ -407,5 +411,5 @@ class FrameCanvas:
         self.wheel_events += 1
         if not self.session.canvas_active or not delta_y:
             return
-        with self.project.reporting_errors():
+        with self.view.reporting_errors():
             self.zoom(WHEEL_STEP if delta_y < 0 else 1 / WHEEL_STEP, self.session.pointer)

@@ -7,9 +7,10 @@ log of messages in the app's words and the error shown in the error bar, the
 keyboard shortcuts and the defaults of the track panel. It imports no widget
 library, so it is tested headless.
 
-The current frame, selection, mode, layer and draft contour stay in
-``project.view`` (the Project's methods use them and notebooks rely on them);
-the session reads and sets them through the Project's methods.
+The current frame, selection, mode, layer and draft contour are the
+session's :attr:`StudioSession.view`, a :class:`fauna_nb.view.ViewState` shared
+by every widget on the project (:func:`fauna_nb.view.shared_view`); the session
+calls the Project's methods with explicit frames.
 
 The helpers :func:`track_between_keys`, :func:`attention_frames` and
 :func:`next_attention_frame` are a small guarded adapter: they call
@@ -29,6 +30,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..view import Mode, ViewState, shared_view
 
 __all__ = [
     "FORCE_PRESETS",
@@ -217,6 +220,8 @@ class StudioSession:
 
     def __init__(self, project, *, log_size: int = 6):
         self.project = project
+        #: the view the widgets share: frame, selection, mode, layer, draft, errors
+        self.view: ViewState = shared_view(project)
         self.messages: deque[Message] = deque(maxlen=int(log_size))
         self.error: str | None = None
         self.playing = False
@@ -241,26 +246,26 @@ class StudioSession:
         for cb in list(self._observers):
             cb(words)
 
-    # ------------------------------------------------------------------ view state (project.view)
+    # ------------------------------------------------------------------ view state (self.view)
     @property
     def frame(self) -> int:
-        return self.project.view.frame
+        return self.view.frame
 
     @property
     def selected(self) -> str | None:
-        return self.project.view.selected
+        return self.view.selected
 
     @property
     def mode(self) -> str:
-        return self.project.view.mode
+        return self.view.mode
 
     @property
     def layer(self) -> str:
-        return self.project.view.layer
+        return self.view.layer
 
     @property
     def draft(self) -> list:
-        return self.project.view.draft
+        return self.view.draft
 
     # ------------------------------------------------------------------ messages
     def say(self, text: str) -> None:
@@ -291,14 +296,14 @@ class StudioSession:
 
         On success ``done`` (a string, or a function of the result giving one)
         is logged and the error bar clears; a failure is recorded in
-        ``project.view.errors`` (as :meth:`Project.reporting_errors` does) and
+        ``view.errors`` (:meth:`fauna_nb.view.ViewState.reporting_errors`) and
         shown in the app's words. Returns the result, or None after a failure.
         """
-        n_errors = len(self.project.view.errors)
+        n_errors = len(self.view.errors)
         ok, result = False, None
         self.running += 1
         try:
-            with self.project.reporting_errors():
+            with self.view.reporting_errors():
                 result = fn(*args, **kwargs)
                 ok = True
         finally:
@@ -311,7 +316,7 @@ class StudioSession:
                 self.error = None
                 self._emit("messages")
             return result
-        errors = self.project.view.errors
+        errors = self.view.errors
         raw = errors[-1] if len(errors) > n_errors or errors else "unknown error"
         self.fail(self.app_words(raw, action))
         return None
@@ -320,7 +325,7 @@ class StudioSession:
     def step(self, delta: int) -> None:
         """Go ``delta`` frames forward (clipped to the clip)."""
         f = min(max(self.frame + int(delta), 0), self.project.n_frames - 1)
-        self.project.set_frame(f)
+        self.view.set_frame(f)
 
     def keyframes(self) -> list[int]:
         """Model key frames and frames drawn or edited by the user, ascending."""
@@ -338,14 +343,14 @@ class StudioSession:
         cand = [k for k in keys if k > f] if direction > 0 else [k for k in keys if k < f][::-1]
         if not cand:
             return None
-        self.project.set_frame(cand[0])
+        self.view.set_frame(cand[0])
         return cand[0]
 
     def go_attention(self, direction: int = +1) -> int | None:
         """Go to the next (previous) frame that needs attention; returns it or None."""
         f = next_attention_frame(self.project, self.frame, direction)
         if f is not None:
-            self.project.set_frame(f)
+            self.view.set_frame(f)
         return f
 
     def track_span(self) -> tuple[int, int]:
@@ -376,23 +381,23 @@ class StudioSession:
         self.canvas_active = True
         xy = np.asarray(xy_image, float)
         self.drag = None
-        if mode == "delete":
+        if mode == Mode.DELETE:
             if hit:
-                p.select(hit[0])
-                p.delete_point(hit[0], hit[1])
+                self.view.select(hit[0])
+                p.delete_point(hit[0], hit[1], frame=self.frame)
             return None
-        if hit and mode != "pan":
-            p.select(hit[0])
+        if hit and mode != Mode.PAN:
+            self.view.select(hit[0])
             point = p.tracks[hit[0]].points[self.frame, hit[1]]
             self.drag = {"kind": "point", "name": hit[0], "index": hit[1], "offset": point - xy}
-        elif mode == "add":
-            p.add_point(xy)
-        elif mode in ("edit", "rotate") and contour_hit:
-            p.select(contour_hit)
+        elif mode == Mode.ADD:
+            self.view.add_point(xy)
+        elif mode in (Mode.EDIT, Mode.ROTATE) and contour_hit:
+            self.view.select(contour_hit)
             centre = np.nanmean(p.tracks[contour_hit].points[self.frame], axis=0)
-            self.drag = {"kind": "contour" if mode == "edit" else "rotate",
+            self.drag = {"kind": "contour" if mode == Mode.EDIT else "rotate",
                          "name": contour_hit, "centre": centre}
-        elif mode == "pan":
+        elif mode == Mode.PAN:
             self.drag = {"kind": "pan"}
         return self.drag
 

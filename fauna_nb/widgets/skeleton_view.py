@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pythreejs as p3
 
+from ..view import shared_view
+
 __all__ = ["SkeletonView", "look_at_quaternion"]
 
 TEXTURE_WIDTH = 320  # pixels: the image plane's texture is downscaled to this width
@@ -51,6 +53,7 @@ class SkeletonView:
     ):
         self.project = project
         self.session = session
+        self.view = session.view if session is not None else shared_view(project)
         self.show_volumes = show_volumes
         self.show_image = show_image
         n = project.skeleton.n_segments
@@ -147,7 +150,7 @@ class SkeletonView:
     def _texture_data(self) -> np.ndarray:
         import cv2
 
-        frame = self.project.display_image()
+        frame = self.project.display_image(self.view.frame, layer=self.view.layer)
         if frame.ndim == 2:
             frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2RGB)
         h, w = frame.shape[:2]
@@ -183,12 +186,12 @@ class SkeletonView:
     # ------------------------------------------------------------------ updating
     def _model_centre(self) -> np.ndarray:
         """Centre of the model's joints (world, metres) in the current frame."""
-        pts = self.project.world_transforms(self.project.view.frame)[:, :3, 3]
+        pts = self.project.world_transforms(self.view.frame)[:, :3, 3]
         return (pts.min(axis=0) + pts.max(axis=0)) / 2
 
     def _joint_size(self) -> float:
         """Joint marker size in metres: 3 % of the model's longest side."""
-        world = self.project.world_transforms(self.project.view.frame)
+        world = self.project.world_transforms(self.view.frame)
         ext = np.ptp(world[:, :3, 3], axis=0).max()
         return float(max(0.02, 0.03 * ext))
 
@@ -218,7 +221,7 @@ class SkeletonView:
     def update(self) -> None:
         """Move bones, joints and volumes to the pose of the current frame."""
         sk = self.project.skeleton
-        world = self.project.world_transforms(self.project.view.frame)
+        world = self.project.world_transforms(self.view.frame)
         start = world[:, :3, 3]
         end = start + world[:, :3, 2] * sk.lengths[:, None]
         bones = np.empty((2 * sk.n_segments, 3), np.float32)
@@ -226,7 +229,7 @@ class SkeletonView:
         bones[1::2] = end
         self._bone_attr.array = bones
         self._joint_attr.array = start.astype(np.float32)
-        joint = self.project.view.joint
+        joint = self.view.joint
         if joint is not None and joint in sk:
             self._selected.position = [float(v) for v in start[sk.index(joint)]]
             self._selected.visible = True
@@ -248,7 +251,7 @@ class SkeletonView:
         It looks at the model in the current frame from in front, a little from
         the side and above, the model filling about 80 % of the view's width.
         """
-        world = self.project.world_transforms(self.project.view.frame)
+        world = self.project.world_transforms(self.view.frame)
         pts = world[:, :3, 3] - self._centre  # scene coordinates (see __init__)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = (lo + hi) / 2

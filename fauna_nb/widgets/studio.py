@@ -20,7 +20,7 @@ import time
 import ipywidgets as W
 import numpy as np
 
-from ..project import LAYERS, MODES
+from ..view import LAYERS, MODES
 from .curves import MotionCurves
 from .frame_canvas import FrameCanvas
 from .session import FORCE_PRESETS, StudioSession, key_span, segment_group, track_between_keys
@@ -59,6 +59,8 @@ class Studio:
     def __init__(self, project, *, canvas_width: int = 960, show_3d: bool = True):
         self.project = project
         self.session = StudioSession(project)
+        #: the view the widgets share (frame, selection, mode, layer, draft, errors)
+        self.view = self.session.view
         self.canvas = FrameCanvas(project, max_width=canvas_width, session=self.session)
         self.view3d = (
             SkeletonView(project, show_volumes=True, session=self.session) if show_3d else None
@@ -67,7 +69,7 @@ class Studio:
         self._stop_event = threading.Event()
         self._syncing = False
         self._worker: threading.Thread | None = None
-        self._n_errors = len(project.view.errors)
+        self._n_errors = len(self.view.errors)
         self.errors = W.HTML(layout=W.Layout(min_height="1.5em"))
         self.errors.add_class("fauna-errors")
         self.status = W.HTML(layout=W.Layout(width="100%"))
@@ -149,7 +151,7 @@ class Studio:
         p = self.project
         self.mode = W.ToggleButtons(
             options=list(MODES),
-            value=p.view.mode,
+            value=self.view.mode,
             tooltips=[
                 "click to add points (a); grab a point to drag it",
                 "drag points or whole contours (e)",
@@ -159,14 +161,14 @@ class Studio:
             ],
             style={"button_width": "74px"},
         )
-        self.mode.observe(lambda c: self._call(p.set_mode, c["new"]), names="value")
+        self.mode.observe(lambda c: self._call(self.view.set_mode, c["new"]), names="value")
         self.layer = W.ToggleButtons(
             options=list(LAYERS),
-            value=p.view.layer,
+            value=self.view.layer,
             tooltips=["the video frame", "the preprocessed (edge) image the contours follow"],
             style={"button_width": "92px"},
         )
-        self.layer.observe(lambda c: self._call(p.set_layer, c["new"]), names="value")
+        self.layer.observe(lambda c: self._call(self.view.set_layer, c["new"]), names="value")
         self.contour = W.Dropdown(
             options=[], description="contour", tooltip="the selected contour",
             layout=W.Layout(width="200px"), style={"description_width": "52px"},
@@ -176,13 +178,13 @@ class Studio:
             description="new contour", icon="plus", tooltip="the next clicks start a new contour",
             layout=W.Layout(width="auto"),
         )
-        self.new_button.on_click(lambda _b: self._call(p.select, None))
+        self.new_button.on_click(lambda _b: self._call(self.view.select, None))
         self.undo_button = W.Button(
             description="undo", icon="undo", tooltip="undo the last edit of the contour (z)",
             layout=W.Layout(width="auto"),
         )
         self.undo_button.on_click(
-            lambda _b: self._run(p.undo, action="undo", done=lambda r: f"undone: {r}" if r else "")
+            lambda _b: self._run(self.view.undo, action="undo", done=lambda r: f"undone: {r}" if r else "")
         )
         self.remove_button = W.Button(
             description="remove", icon="trash", tooltip="remove the selected contour",
@@ -241,7 +243,7 @@ class Studio:
         n = p.n_frames
         wide = {"description_width": "initial"}
         # tracking
-        start, stop = key_span(p, p.view.frame)
+        start, stop = key_span(p, self.view.frame)
         self.track_from = W.BoundedIntText(
             value=start, min=0, max=n - 1, description="from frame", style=wide,
             tooltip="first frame of the span (defaults to the key frame before the current one)",
@@ -386,8 +388,9 @@ class Studio:
                                         tooltip="make the model's pose here a key frame",
                                         layout=W.Layout(width="auto"))
         self.keyframe_button.on_click(
-            lambda _b: self._run(p.set_keyframe, action="set the key frame",
-                                 done=lambda _r: f"frame {p.view.frame} is a key frame")
+            lambda _b: self._run(lambda: p.set_keyframe(self.view.frame),
+                                 action="set the key frame",
+                                 done=lambda _r: f"frame {self.view.frame} is a key frame")
         )
         pose_panel = W.VBox(
             [W.HBox([self.joint, self.keyframe_button]),
@@ -404,7 +407,7 @@ class Studio:
         self.pull_button.on_click(lambda _b: self._call(self.run_pull))
         # clickable curves of the selected joint: the marker follows the frame, a click on a
         # sample goes to its frame (fauna_nb.widgets.curves)
-        self.plot = MotionCurves(on_frame=lambda f: self._call(self.project.set_frame, f))
+        self.plot = MotionCurves(on_frame=lambda f: self._call(self.view.set_frame, f))
         self.plot.layout.max_width = "640px"
         pull_panel = W.VBox([W.HBox([self.pull_method, self.pull_button]), self.plot])
         # save
@@ -483,7 +486,7 @@ class Studio:
         return self.session.run(fn, *args, action=action, done=done, **kwargs)
 
     def _remove_selected(self) -> str:
-        name = self.project.view.selected
+        name = self.view.selected
         if name is None:
             raise ValueError("select a contour to remove")
         self.project.remove_contour(name)
@@ -491,8 +494,8 @@ class Studio:
 
     def _on_contour_choice(self, change) -> None:
         name = change["new"]
-        if name != self.project.view.selected:
-            self._call(self.project.select, name)
+        if name != self.view.selected:
+            self._call(self.view.select, name)
 
     def run_tracking(self, *, background: bool = True, between: bool = True) -> None:
         """Track the selected contour (all when none), in a worker thread.
@@ -508,7 +511,7 @@ class Studio:
         p = self.project
         if self._worker is not None and self._worker.is_alive():
             raise RuntimeError("tracking is already running: stop it first")
-        names = [p.view.selected] if p.view.selected else None
+        names = [self.view.selected] if self.view.selected else None
         start, stop = int(self.track_from.value), int(self.track_to.value)
         direction = self.track_direction.value
         if start > stop:
@@ -557,10 +560,11 @@ class Studio:
     def anchor_selected(self) -> None:
         """Anchor the selected contour in the current frame."""
         p = self.project
-        if p.view.selected is None:
+        if self.view.selected is None:
             raise ValueError("select a contour to anchor")
-        p.anchor(p.view.selected, candidates=self.anchor_candidates.value)
-        self.session.say(f"anchored {p.view.selected} in frame {p.view.frame} "
+        p.anchor(self.view.selected, frame=self.view.frame,
+                 candidates=self.anchor_candidates.value)
+        self.session.say(f"anchored {self.view.selected} in frame {self.view.frame} "
                          f"({self.anchor_candidates.label})")
 
     def rescale(self) -> None:
@@ -573,7 +577,7 @@ class Studio:
         self.session.say(f"model rescaled to {self.withers.value:.1f} hands")
 
     def _on_joint(self, name: str) -> None:
-        self.project.select_joint(name)
+        self.view.select_joint(name)
         self._show_joint_angles()
         if self.project.motion is not None:
             self.plot_motion()  # selecting a joint shows its curves
@@ -582,7 +586,7 @@ class Studio:
         p = self.project
         name = self.joint.value
         i = p.skeleton.index(name)
-        angles = np.degrees(p.pose().rotations[i])
+        angles = np.degrees(p.pose(self.view.frame).rotations[i])
         lo, hi = self._limit_range(i)
         self._syncing = True
         try:
@@ -605,9 +609,10 @@ class Studio:
             return
         p = self.project
         i = p.skeleton.index(self.joint.value)
-        current = np.degrees(p.pose().rotations[i, axis])
+        current = np.degrees(p.pose(self.view.frame).rotations[i, axis])
         if abs(current - change["new"]) > 1e-9:
-            p.set_joint_angle(self.joint.value, axis, np.radians(change["new"]))
+            p.set_joint_angle(self.joint.value, axis, np.radians(change["new"]),
+                              frame=self.view.frame)
 
     def run_pull(self) -> None:
         """Pull the model with the chosen method, then plot the selected joint's angles."""
@@ -645,7 +650,7 @@ class Studio:
             frames=np.arange(lo, hi + 1),
             unit=f"{self.joint.value} (deg)",
         )
-        self.plot.set_frame(p.view.frame)
+        self.plot.set_frame(self.view.frame)
 
     def save(self):
         """Save the project to the path in the save panel."""
@@ -660,7 +665,7 @@ class Studio:
             return
         s = self.session
         if action.startswith("mode:"):
-            self._call(self.project.set_mode, action[5:])
+            self._call(self.view.set_mode, action[5:])
             return
         handlers = {
             "next_frame": lambda: self.timeline.step(+1),
@@ -671,7 +676,7 @@ class Studio:
             "previous_attention": lambda: self._goto_attention(-1),
             "toggle_play": self.timeline.toggle_play,
             "save": lambda: self._call(self.save, action="save"),
-            "undo": lambda: self._call(self.project.undo),
+            "undo": lambda: self._call(self.view.undo),
             "zoom_in": lambda: self._call(self.canvas.zoom, 1.5, s.pointer),
             "zoom_out": lambda: self._call(self.canvas.zoom, 1 / 1.5, s.pointer),
             "zoom_reset": lambda: self._call(self.canvas.reset_view),
@@ -699,7 +704,7 @@ class Studio:
 
     def _on_project_change(self, what: set[str]) -> None:
         if "errors" in what:
-            errors = self.project.view.errors
+            errors = self.view.errors
             if errors and len(errors) != self._n_errors and not self.session.running:
                 self.session.fail(self.session.app_words(errors[-1]))
             self._n_errors = len(errors)
@@ -708,10 +713,10 @@ class Studio:
             self.session.error = None
             self._show_messages()
         if "frame" in what:
-            self.plot.set_frame(self.project.view.frame)  # cheap: also while playing
+            self.plot.set_frame(self.view.frame)  # cheap: also while playing
         if what & {"frame", "selection"} and not self.session.playing:
             p = self.project
-            start, stop = key_span(p, p.view.frame, p.view.selected)
+            start, stop = key_span(p, self.view.frame, self.view.selected)
             self.track_from.value, self.track_to.value = start, stop
         if what & {
             "contours",
@@ -747,8 +752,8 @@ class Studio:
     def status_text(self) -> str:
         """The status line: the selected contour in this frame, contours, anchors, mode."""
         p = self.project
-        f = p.view.frame
-        sel = p.view.selected
+        f = self.view.frame
+        sel = self.view.selected
         if sel in p.tracks:
             track = p.tracks[sel]
             if track.has_frame(f):
@@ -757,12 +762,12 @@ class Studio:
             else:
                 what = f"{sel}: not in this frame"
         else:
-            what = f"(new contour): {len(p.view.draft)} points"
+            what = f"(new contour): {len(self.view.draft)} points"
         present = sum(1 for t in p.tracks.values() if t.has_frame(f))
         key = "key frame" if f in p.keyframe_frames() else "not a key frame"
         return (
             f"{len(p.tracks)} contours ({present} in this frame) · {what}"
-            f" · {len(p.anchors)} anchored · {key} · mode {p.view.mode}"
+            f" · {len(p.anchors)} anchored · {key} · mode {self.view.mode}"
         )
 
     def refresh(self) -> None:
@@ -771,18 +776,18 @@ class Studio:
         names = list(p.tracks)
         if list(self.contour.options) != names:
             self.contour.options = names
-        if p.view.selected != self.contour.value and (
-            p.view.selected in names or p.view.selected is None
+        if self.view.selected != self.contour.value and (
+            self.view.selected in names or self.view.selected is None
         ):
-            self.contour.value = p.view.selected
-        if self.mode.value != p.view.mode:
-            self.mode.value = p.view.mode
-        if self.layer.value != p.view.layer:
-            self.layer.value = p.view.layer
+            self.contour.value = self.view.selected
+        if self.mode.value != self.view.mode:
+            self.mode.value = self.view.mode
+        if self.layer.value != self.view.layer:
+            self.layer.value = self.view.layer
         self.status.value = (
             f"<span class='fauna-status-text'>{html.escape(self.status_text())}</span>"
         )
-        f = p.view.frame
+        f = self.view.frame
         self.anchor_note.value = (
             "" if f in p.keyframe_frames() or not p.keyframe_frames() else
             f"<span style='color:#a06000'>Frame {f} is not a key frame: anchor where the model "

@@ -81,11 +81,12 @@ class Timeline:
     def __init__(self, project, *, width: int = 600, session: StudioSession | None = None):
         self.project = project
         self.session = session if session is not None else StudioSession(project)
+        self.view = self.session.view  # the shared frame
         self.width = width
         n = len(project.video)
         fps = project.video.fps
         self.slider = W.IntSlider(
-            value=project.view.frame,
+            value=self.view.frame,
             min=0,
             max=n - 1,
             description="frame",
@@ -149,7 +150,7 @@ class Timeline:
     # ------------------------------------------------------------------ playback
     def _on_play_toggle(self, change) -> None:
         if change["new"]:
-            start = self.project.view.frame
+            start = self.view.frame
             if start >= len(self.project.video) - 1 and not self.player.loop:
                 start = -1  # at the end: play from the start
             self.play_button.icon = "pause"
@@ -169,12 +170,12 @@ class Timeline:
     def _prepare(self, frame: int) -> None:
         encode = self.session.prepare_frame
         if encode is not None:
-            with self.project.reporting_errors():
+            with self.view.reporting_errors():
                 encode(frame)
 
     def _show_playing(self, frame: int) -> None:
-        with self.project.reporting_errors():
-            self.project.set_frame(frame)
+        with self.view.reporting_errors():
+            self.view.set_frame(frame)
         self._seq += 1
         if self._seq % ACK_EVERY == 0:
             self._sent.value = self._seq
@@ -194,13 +195,13 @@ class Timeline:
     def _on_slider(self, change) -> None:
         if self.session.playing:
             return
-        if change["new"] != self.project.view.frame:
-            with self.project.reporting_errors():
-                self.project.set_frame(change["new"])
+        if change["new"] != self.view.frame:
+            with self.view.reporting_errors():
+                self.view.set_frame(change["new"])
 
     def step(self, delta: int) -> None:
         """Go ``delta`` frames forward (clipped to the clip)."""
-        with self.project.reporting_errors():
+        with self.view.reporting_errors():
             self.session.step(delta)
 
     def _on_project_change(self, what: set[str]) -> None:
@@ -215,7 +216,7 @@ class Timeline:
     def refresh(self) -> None:
         """Show the project's current frame and marks."""
         p = self.project
-        f = p.view.frame
+        f = self.view.frame
         if self.slider.value != f:
             self.slider.value = f
         t = f / p.video.fps

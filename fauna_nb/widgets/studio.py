@@ -148,7 +148,6 @@ class Studio:
             self.view3d_place.value = place
 
     def _build_toolbar(self) -> None:
-        p = self.project
         self.mode = W.ToggleButtons(
             options=list(MODES),
             value=self.view.mode,
@@ -184,7 +183,8 @@ class Studio:
             layout=W.Layout(width="auto"),
         )
         self.undo_button.on_click(
-            lambda _b: self._run(self.view.undo, action="undo", done=lambda r: f"undone: {r}" if r else "")
+            lambda _b: self._run(self.view.undo, action="undo",
+                                 done=lambda r: f"undone: {r}" if r else "")
         )
         self.remove_button = W.Button(
             description="remove", icon="trash", tooltip="remove the selected contour",

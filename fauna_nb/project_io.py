@@ -204,7 +204,6 @@ def project_to_state(project) -> tuple[dict, dict]:
     if project.pull_settings is not None:
         settings_meta, arr = project.pull_settings.to_state()
         arrays.update(_prefixed("pull_settings", arr))
-    v = project.view
     manifest = {
         "project_schema": SCHEMA_VERSION,
         "name": project.name,
@@ -220,14 +219,10 @@ def project_to_state(project) -> tuple[dict, dict]:
         "pull_settings": settings_meta,
         "hidden": hidden_names,
         "provenance": list(project.provenance),
-        "view": {
-            "frame": v.frame,
-            "selected": v.selected,
-            "joint": v.joint,
-            "mode": v.mode,
-            "layer": v.layer,
-        },
     }
+    view = getattr(project, "_view", None)  # the widgets' shared view, when one is open
+    if view is not None:
+        manifest["view"] = view.to_state()
     return manifest, arrays
 
 
@@ -386,11 +381,9 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
                 manifest["pull_settings"], _unprefixed("pull_settings", arrays)
             )
     project.provenance = list(manifest.get("provenance", []))
-    view = manifest.get("view", {})
-    with _part(name, "the view state"):
-        project.view.frame = int(view.get("frame", 0))
-        project.view.selected = view.get("selected")
-        project.view.joint = view.get("joint")
-        project.view.mode = view.get("mode", "add")
-        project.view.layer = view.get("layer", "original")
+    if "view" in manifest:  # where the studio was: restored into the shared view
+        from .view import shared_view
+
+        with _part(name, "the view state"):
+            shared_view(project).restore(manifest["view"])
     return project

@@ -27,7 +27,7 @@ ALLOWED = {
     "io": {"model", "video", "image", "contours", "capture", "motion"},
     "data": {"io", "video", "model"},
     "view": set(),
-    "project_io": {*CORE},
+    "project_io": {*CORE, "view"},
     "project": {*CORE, "project_io", "view"},
     "batch": {*CORE, "project", "project_io", "demo", "view"},
     "demo": {*CORE, "project", "project_io", "view"},

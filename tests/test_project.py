@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 import fauna_nb
 from fauna_nb.contours.track import FrameStatus
 from fauna_nb.model import Pose
+from fauna_nb.view import Layer, Mode, ViewState, shared_view
 
 N_FRAMES = 8
 
@@ -54,7 +55,7 @@ def _random_project(video, seed: int) -> fauna_nb.Project:
         m = p.initial_motion()
         p.motion = fauna_nb.Motion(m.rotations + 0.01, m.root_translation, m.fps)
         p.residuals = rng.uniform(0, 3, N_FRAMES)
-    p.set_frame(int(rng.integers(0, N_FRAMES)))
+    shared_view(p).set_frame(int(rng.integers(0, N_FRAMES)))
     return p
 
 
@@ -81,7 +82,8 @@ def _assert_same(a: fauna_nb.Project, b: fauna_nb.Project) -> None:
     assert a.skeleton == b.skeleton
     assert a.camera == b.camera
     assert a.pipeline == b.pipeline
-    assert a.view.frame == b.view.frame and a.view.selected == b.view.selected
+    va, vb = shared_view(a), shared_view(b)
+    assert va.to_state() == vb.to_state()
 
 
 @settings(
@@ -163,24 +165,31 @@ def test_moved_or_changed_video_is_reported(video_file, tmp_path):
 
 def test_contour_editing_api_and_errors(video_file):
     p = fauna_nb.Project(video_file)
-    p.add_point([10, 10])
-    assert not p.tracks and p.view.draft == [[10.0, 10.0]]
-    p.add_point([20, 10])
-    assert list(p.tracks) == ["contour1"]
-    p.add_point([30, 15])
+    v = ViewState(p)  # the clicks of a canvas: a draft, then a contour, then appended points
+    v.add_point([10, 10])
+    assert not p.tracks and v.draft == [[10.0, 10.0]]
+    v.add_point([20, 10])
+    assert list(p.tracks) == ["contour1"] and v.selected == "contour1" and not v.draft
+    v.add_point([30, 15])
     assert p.tracks["contour1"].n_points == 3
-    p.move_point("contour1", 0, [12, 11])
-    p.translate_contour("contour1", [1, 1])
+    p.move_point("contour1", 0, [12, 11], frame=0)
+    p.translate_contour("contour1", [1, 1], frame=0)
     np.testing.assert_allclose(p.tracks["contour1"].points[0, 0], [13, 12])
-    assert p.undo() == "translate"
+    assert v.undo() == "translate"
     with pytest.raises(IndexError, match="out of range"):
-        p.set_frame(N_FRAMES)
+        v.set_frame(N_FRAMES)
+    with pytest.raises(IndexError, match="out of range"):
+        p.pose(-1)  # work frames do not count from the end
+    with pytest.raises(TypeError, match="an int"):
+        p.pose(1.0)
     with pytest.raises(KeyError, match="no contour named"):
-        p.move_point("nope", 0, [1, 1])
+        p.move_point("nope", 0, [1, 1], frame=0)
     with pytest.raises(ValueError, match="mode"):
-        p.set_mode("draw")
+        v.set_mode("draw")
     with pytest.raises(ValueError, match="finite"):
-        p.add_point([np.nan, 1])
+        v.add_point([np.nan, 1])
+    with pytest.raises(ValueError, match="finite"):
+        p.append_point("contour1", [np.nan, 1], frame=0)
     with pytest.raises(ValueError, match="no contour is anchored"):
         p.pull()
     with pytest.raises(ValueError, match="absent in frame"):
@@ -189,12 +198,55 @@ def test_contour_editing_api_and_errors(video_file):
 
 def test_observers_are_told_what_changed(video_file):
     p = fauna_nb.Project(video_file)
+    v = shared_view(p)
     seen = []
     p.observe(seen.append)
-    p.set_frame(3)
-    p.new_contour([[1, 2], [3, 4]])
-    p.set_frame(3)  # no change: no event
-    assert seen[0] == {"frame"} and "contours" in seen[1] and len(seen) == 2
+    v.set_frame(3)
+    p.new_contour([[1, 2], [3, 4]], frame=3)
+    v.set_frame(3)  # no change: no event
+    v.set_mode(Mode.EDIT)
+    assert seen[0] == {"frame"} and "contours" in seen[1] and seen[2] == {"mode"}
+    assert len(seen) == 3 and v.mode == "edit" and v.selected == "contour1"
+
+
+def test_the_project_holds_no_view_state(video_file):
+    p = fauna_nb.Project(video_file)
+    p.new_contour([[1, 2], [3, 4]], frame=2)
+    assert p._view is None  # nothing made a view: the project has none
+    assert p.frame_status("contour1") == "ABSENT"  # frame=None without a view: frame 0
+    studio_view = shared_view(p)  # the widgets' shared view, made on first use
+    assert shared_view(p) is studio_view and studio_view.frame == 0
+    studio_view.set_frame(2)
+    assert p.frame_status("contour1") == "USER"  # frame=None: the frame the studio shows
+    np.testing.assert_array_equal(p.display_image(), p.display_image(2, layer="original"))
+    assert p.display_image(2, layer=Layer.PROCESSED).ndim == 2
+
+
+def test_the_deprecated_view_api_still_works(video_file):
+    p = fauna_nb.Project(video_file)
+    with pytest.warns(DeprecationWarning, match="set_frame"):
+        p.set_frame(4)
+    with pytest.warns(DeprecationWarning, match="Project.view"):
+        assert p.view.frame == 4 and p.view is shared_view(p)
+    with pytest.warns(DeprecationWarning, match="add_point"):
+        p.add_point([10, 10])
+    with pytest.warns(DeprecationWarning, match="add_point"):
+        p.add_point([20, 10])
+    assert p.tracks["contour1"].has_frame(4) and shared_view(p).selected == "contour1"
+    with pytest.warns(DeprecationWarning, match="set_mode"):
+        p.set_mode("pan")
+    with pytest.warns(DeprecationWarning, match="set_layer"):
+        p.set_layer("processed")
+    with pytest.warns(DeprecationWarning, match="select"):
+        p.select(None)
+    with pytest.warns(DeprecationWarning, match="select_joint"):
+        p.select_joint(p.skeleton.names[1])
+    with pytest.warns(DeprecationWarning, match="reporting_errors"), p.reporting_errors():
+        raise ValueError("a bad click")
+    v = shared_view(p)
+    assert (v.mode, v.layer, v.selected, v.joint) == ("pan", "processed", None,
+                                                      p.skeleton.names[1])
+    assert v.errors == ["ValueError: a bad click"]
 
 
 def test_tracking_through_the_project(video_file):
@@ -228,14 +280,13 @@ def test_adding_points_to_an_anchored_contour_reanchors_it(video_file):
     p.new_contour([[60, 80], [80, 80], [100, 80]], name="c")
     p.anchor("c", frame=0)
     assert p.anchors["c"].n_points == 3
-    p.add_point([110, 85], name="c")
+    p.add_point([110, 85], name="c", frame=0)
     assert p.tracks["c"].n_points == 4 and p.anchors["c"].n_points == 4
-    p.delete_point("c", 0)
+    p.delete_point("c", 0, frame=0)
     assert p.anchors["c"].n_points == 3
-    p.set_frame(2)
     p.tracks["c"].set_frame(2, p.tracks["c"].points[0])
     p.tracks["c"].clear_frame(0)
-    p.add_point([40, 40], name="c")  # the anchor frame 0 no longer has the contour
+    p.append_point("c", [40, 40], frame=2)  # the anchor frame 0 no longer has the contour
     assert "c" not in p.anchors
 
 

@@ -12,6 +12,7 @@ from fauna_nb.contours.track import FrameStatus
 from fauna_nb.io.project_file import ProjectFileError, load_project_file, save_project_file
 from fauna_nb.model import Motion, Pose, Segment, Skeleton
 from fauna_nb.project_io import project_from_state, project_to_state
+from fauna_nb.view import shared_view
 
 N = 6
 
@@ -36,6 +37,7 @@ def small_project():
     p.motion = Motion(m.rotations + 0.01, m.root_translation, m.fps)
     p.residuals = np.linspace(0, 1, N)
     p.hidden = {t.name: np.zeros((N, 3), bool)}
+    shared_view(p).set_frame(2)  # a studio's view is open: it is saved too
     return p
 
 

@@ -9,31 +9,53 @@ manifest and those arrays:
 part                   manifest key                                arrays
 =====================  ==========================================  ==========================
 video reference        ``video`` (path, checksum, n_frames, fps)   -
-preprocessing          ``pipeline`` (its JSON dict)                -
+preprocessing          ``pipeline`` (``Pipeline.to_state``)        -
 skeleton               ``skeleton`` (fauna_nb.io.json_format)      -
-camera                 ``camera``                                  -
-contours               ``tracks`` (list of metadata, in order)     ``tracks/<i>/<name>``
+camera                 ``camera`` (``Camera.to_dict``)             -
+contours               ``tracks`` (list of states, in order)       ``tracks/<i>/<name>``
+keypoints              ``keypoints`` (list of states, in order)    ``keypoints/<i>/<name>``
 anchors                ``anchors`` (list of {contour, state})      ``anchors/<i>/<name>``
-occlusion masks        ``hidden`` (contour names, in order)        ``hidden/<i>``
 key frames             ``keyframes``                               ``keyframes/<name>``
-pulled motion          ``motion`` (fps) or null                    ``motion/rotations`` ...
+pulled motion          ``motion`` or null                          ``motion/rotations`` ...
+occlusion masks        ``hidden`` (contour names, in order)        ``hidden/<i>``
+pull settings          ``pull_settings`` or null                   ``pull_settings/<name>``
+studio view            ``view`` (when a view is open)              -
 residuals              -                                           ``residuals``
-view and provenance    ``view``, ``provenance``, ``name``          -
+provenance, name       ``provenance``, ``name``                    -
 =====================  ==========================================  ==========================
+
+The skeleton, camera and pipeline are read first (the Project is built from
+them); every other part is an entry of :data:`PARTS`, saved and loaded by one
+loop. Each saved type has ``to_state() -> (meta, arrays)`` and
+``from_state(meta, arrays)``; versions (of the manifest and of every part) are
+checked in one place, :func:`fauna_nb.io.project_file.check_project_versions`.
+To save a new part, give its type that protocol and add it to :data:`PARTS`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-from .io.project_file import ProjectFileError, load_project_file, save_project_file
+from .capture.anchors import Anchors
+from .capture.keyframes import KeyFrames
+from .capture.pull_settings import PullSettings
+from .contours.keypoints import KeypointTrack
+from .contours.track import ContourTrack
+from .io.project_file import PROJECT_SCHEMA_VERSION as SCHEMA_VERSION
+from .io.project_file import (
+    ProjectFileError,
+    check_project_versions,
+    load_project_file,
+    save_project_file,
+)
+from .model.motion import Motion
 
-__all__ = ["load_project", "project_from_state", "project_to_state", "save_project",
+__all__ = ["PARTS", "load_project", "project_from_state", "project_to_state", "save_project",
            "SCHEMA_VERSION"]
-
-SCHEMA_VERSION = 1
 
 _NUMBER = (int, float)
 _OPT = type(None)
@@ -99,14 +121,7 @@ def _check_manifest(manifest: dict, arrays: dict, name: str) -> None:
     """
     if not isinstance(manifest, dict):
         raise ProjectFileError(f"{name}: the project manifest must be an object")
-    schema = manifest.get("project_schema")
-    if not isinstance(schema, int) or isinstance(schema, bool):
-        raise ProjectFileError(f"{name} is not a fauna_nb project file (no project_schema)")
-    if schema > SCHEMA_VERSION:
-        raise ProjectFileError(
-            f"{name} was written by a newer fauna_nb (project schema {schema}; this version "
-            f"reads up to {SCHEMA_VERSION}): upgrade fauna_nb to open it"
-        )
+    check_project_versions(manifest, name)
     _check_fields(manifest, _SCHEMA, "", name, optional=_OPTIONAL)
     _check_fields(manifest["video"], _VIDEO, "['video']", name, optional={"path", "checksum",
                                                                            "fps"})
@@ -166,63 +181,127 @@ def _unprefixed(prefix: str, arrays: dict) -> dict:
     return {k[len(p) :]: v for k, v in arrays.items() if k.startswith(p)}
 
 
+class _Part(NamedTuple):
+    """One saved part of a project: its manifest key (also its arrays' prefix) and codec.
+
+    ``dump(project)`` gives ``(meta, arrays)`` (``meta`` None: the part is empty);
+    ``load(project, meta, arrays, name)`` puts the part back into a built project
+    (``arrays`` without the prefix; ``name`` is the file's, for messages).
+    """
+
+    key: str
+    dump: Callable
+    load: Callable
+
+
+def _named(attr: str, cls: type, what: str) -> _Part:
+    """A dict ``project.<attr>`` of named objects with ``to_state``, saved as a list."""
+
+    def dump(project):
+        metas, arrays = [], {}
+        for i, obj in enumerate(getattr(project, attr).values()):
+            meta, arr = obj.to_state()
+            metas.append(meta)
+            arrays.update(_prefixed(str(i), arr))
+        return metas, arrays
+
+    def load(project, metas, arrays, name):
+        for i, meta in enumerate(metas or []):
+            with _part(name, f"{what} {i}"):
+                obj = cls.from_state(meta, _unprefixed(str(i), arrays))
+            getattr(project, attr)[obj.name] = obj
+
+    return _Part(attr, dump, load)
+
+
+def _single(attr: str, cls: type, what: str) -> _Part:
+    """One object ``project.<attr>`` (or None) with ``to_state``."""
+
+    def dump(project):
+        obj = getattr(project, attr)
+        return (None, {}) if obj is None else obj.to_state()
+
+    def load(project, meta, arrays, name):
+        if meta is not None:
+            with _part(name, what):
+                setattr(project, attr, cls.from_state(meta, arrays))
+
+    return _Part(attr, dump, load)
+
+
+def _dump_anchors(project):
+    metas, arrays = [], {}
+    for i, (contour, anchors) in enumerate(project.anchors.items()):
+        meta, arr = anchors.to_state()
+        metas.append({"contour": contour, "state": meta})
+        arrays.update(_prefixed(str(i), arr))
+    return metas, arrays
+
+
+def _load_anchors(project, entries, arrays, name):
+    for i, entry in enumerate(entries):
+        with _part(name, f"anchors {i} ({entry['contour']!r})"):
+            project.anchors[entry["contour"]] = Anchors.from_state(
+                entry["state"], _unprefixed(str(i), arrays))
+
+
+def _dump_hidden(project):
+    names = list(project.hidden)
+    return names, {str(i): np.asarray(project.hidden[n], bool) for i, n in enumerate(names)}
+
+
+def _load_hidden(project, names, arrays, name):
+    project.hidden = {h: arrays[str(i)] for i, h in enumerate(names or [])}
+
+
+def _dump_view(project):
+    view = getattr(project, "_view", None)  # the widgets' shared view, when one is open
+    return (None, {}) if view is None else view.to_state()
+
+
+def _load_view(project, meta, arrays, name):
+    if meta is not None:  # where the studio was: restored into the shared view
+        from .view import shared_view
+
+        with _part(name, "the view state"):
+            shared_view(project).restore(meta, arrays)
+
+
+#: the parts saved after the project is built, in order (see the module's table)
+PARTS = (
+    _named("tracks", ContourTrack, "contour track"),
+    _named("keypoints", KeypointTrack, "keypoint track"),
+    _Part("anchors", _dump_anchors, _load_anchors),
+    _single("keyframes", KeyFrames, "the key frames"),
+    _single("motion", Motion, "the motion"),
+    _Part("hidden", _dump_hidden, _load_hidden),
+    _single("pull_settings", PullSettings, "the pull settings"),
+    _Part("view", _dump_view, _load_view),
+)
+
+
 def project_to_state(project) -> tuple[dict, dict]:
     """A project as a JSON-safe manifest and a dict of numpy arrays."""
     from .io.json_format import skeleton_to_dict
 
-    arrays: dict[str, np.ndarray] = {}
-    tracks_meta = []
-    for i, track in enumerate(project.tracks.values()):
-        meta, arr = track.to_state()
-        tracks_meta.append(meta)
-        arrays.update(_prefixed(f"tracks/{i}", arr))
-    keypoints_meta = []
-    for i, kp in enumerate(getattr(project, "keypoints", {}).values()):
-        meta, arr = kp.to_state()
-        keypoints_meta.append(meta)
-        arrays.update(_prefixed(f"keypoints/{i}", arr))
-    anchors_meta = []
-    for i, (name, anchors) in enumerate(project.anchors.items()):
-        meta, arr = anchors.to_state()
-        anchors_meta.append({"contour": name, "state": meta})
-        arrays.update(_prefixed(f"anchors/{i}", arr))
-    keyframes_meta = None
-    if project.keyframes is not None:
-        keyframes_meta, arr = project.keyframes.to_state()
-        arrays.update(_prefixed("keyframes", arr))
-    motion_meta = None
-    if project.motion is not None:
-        motion_meta = {"fps": project.motion.fps}
-        arrays["motion/rotations"] = project.motion.rotations
-        arrays["motion/root_translation"] = project.motion.root_translation
-    if project.residuals is not None:
-        arrays["residuals"] = np.asarray(project.residuals, float)
-    hidden_names = list(project.hidden)
-    for i, name in enumerate(hidden_names):
-        arrays[f"hidden/{i}"] = np.asarray(project.hidden[name], bool)
-    settings_meta = None
-    if project.pull_settings is not None:
-        settings_meta, arr = project.pull_settings.to_state()
-        arrays.update(_prefixed("pull_settings", arr))
     manifest = {
         "project_schema": SCHEMA_VERSION,
         "name": project.name,
         "video": project.video_reference(),
-        "pipeline": project.pipeline.to_dict(),
+        "pipeline": project.pipeline.to_state()[0],
         "skeleton": skeleton_to_dict(project.skeleton),
         "camera": project.camera.to_dict(),
-        "tracks": tracks_meta,
-        "keypoints": keypoints_meta,
-        "anchors": anchors_meta,
-        "keyframes": keyframes_meta,
-        "motion": motion_meta,
-        "pull_settings": settings_meta,
-        "hidden": hidden_names,
         "provenance": list(project.provenance),
     }
-    view = getattr(project, "_view", None)  # the widgets' shared view, when one is open
-    if view is not None:
-        manifest["view"] = view.to_state()
+    arrays: dict[str, np.ndarray] = {}
+    for part in PARTS:
+        meta, arr = part.dump(project)
+        if meta is None and part.key == "view":
+            continue  # no view was open: none is saved
+        manifest[part.key] = meta
+        arrays.update(_prefixed(part.key, arr))
+    if project.residuals is not None:
+        arrays["residuals"] = np.asarray(project.residuals, float)
     return manifest, arrays
 
 
@@ -289,14 +368,10 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
     ProjectFileError
         The manifest fails its schema check or a part is malformed.
     """
-    from .capture.anchors import Anchors
     from .capture.camera import camera_from_dict
-    from .capture.keyframes import KeyFrames
-    from .contours import ContourTrack
     from .image import Pipeline
     from .io.json_format import skeleton_from_dict
     from .io.project_file import file_checksum
-    from .model.motion import Motion
 
     path = Path(path)
     name = path.name
@@ -326,7 +401,7 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
     with _part(name, "the camera"):
         camera = camera_from_dict(manifest["camera"])
     with _part(name, "the preprocessing pipeline"):
-        pipeline = Pipeline.from_dict(manifest["pipeline"])
+        pipeline = Pipeline.from_state(manifest["pipeline"])
     with _part(name, "the project (pipeline, skeleton, camera and video settings)"):
         project = project_class(
             video,
@@ -341,49 +416,10 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
             f"{name}: the video has {len(project.video)} frames, the project expects "
             f"{ref['n_frames']}"
         )
-    for i, meta in enumerate(manifest["tracks"]):
-        with _part(name, f"contour track {i}"):
-            track = ContourTrack.from_state(meta, _unprefixed(f"tracks/{i}", arrays))
-        project.tracks[track.name] = track
-    if manifest.get("keypoints"):
-        from .contours.keypoints import KeypointTrack
-
-        for i, meta in enumerate(manifest["keypoints"]):
-            with _part(name, f"keypoint track {i}"):
-                kp = KeypointTrack.from_state(meta, _unprefixed(f"keypoints/{i}", arrays))
-            project.keypoints[kp.name] = kp
-    for i, entry in enumerate(manifest["anchors"]):
-        with _part(name, f"anchors {i} ({entry['contour']!r})"):
-            project.anchors[entry["contour"]] = Anchors.from_state(
-                entry["state"], _unprefixed(f"anchors/{i}", arrays)
-            )
-    if manifest["keyframes"] is not None:
-        with _part(name, "the key frames"):
-            project.keyframes = KeyFrames.from_state(
-                manifest["keyframes"], _unprefixed("keyframes", arrays)
-            )
-    if manifest["motion"] is not None:
-        with _part(name, "the motion"):
-            project.motion = Motion(
-                arrays["motion/rotations"], arrays["motion/root_translation"],
-                manifest["motion"]["fps"],
-            )
+    for part in PARTS:
+        if part.key in manifest:
+            part.load(project, manifest[part.key], _unprefixed(part.key, arrays), name)
     if "residuals" in arrays:
         project.residuals = arrays["residuals"]
-    project.hidden = {
-        h: arrays[f"hidden/{i}"] for i, h in enumerate(manifest.get("hidden", []))
-    }
-    if manifest.get("pull_settings") is not None:
-        from .capture.pull_settings import PullSettings
-
-        with _part(name, "the pull settings"):
-            project.pull_settings = PullSettings.from_state(
-                manifest["pull_settings"], _unprefixed("pull_settings", arrays)
-            )
     project.provenance = list(manifest.get("provenance", []))
-    if "view" in manifest:  # where the studio was: restored into the shared view
-        from .view import shared_view
-
-        with _part(name, "the view state"):
-            shared_view(project).restore(manifest["view"])
     return project

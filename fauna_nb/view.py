@@ -139,12 +139,12 @@ class ViewState:
         if self.project is not None:
             self.project._notify(*what)
 
-    def to_state(self) -> dict:
-        """The view as a JSON-safe dict (kept in project files for reopening)."""
-        return {"frame": self.frame, "selected": self.selected, "joint": self.joint,
-                "mode": self.mode, "layer": self.layer}
+    def to_state(self) -> tuple[dict, dict]:
+        """The view as a JSON-safe dict and no arrays (kept in project files for reopening)."""
+        return ({"frame": self.frame, "selected": self.selected, "joint": self.joint,
+                 "mode": self.mode, "layer": self.layer}, {})
 
-    def restore(self, state: dict) -> None:
+    def restore(self, state: dict, arrays=None) -> None:
         """Set frame, selection, mode and layer from :meth:`to_state`'s dict (no event)."""
         self.frame = int(state.get("frame", 0))
         self.selected = state.get("selected")

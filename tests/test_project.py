@@ -83,7 +83,7 @@ def _assert_same(a: fauna_nb.Project, b: fauna_nb.Project) -> None:
     assert a.camera == b.camera
     assert a.pipeline == b.pipeline
     va, vb = shared_view(a), shared_view(b)
-    assert va.to_state() == vb.to_state()
+    assert va.to_state()[0] == vb.to_state()[0]
 
 
 @settings(

@@ -195,3 +195,50 @@ def test_keypoints_survive_save_and_load(tmp_path):
     manifest["keypoints"][0] = 7
     with pytest.raises(ProjectFileError, match="keypoints"):
         _load(manifest, arrays, p)
+
+
+def test_versions_are_checked_in_one_place():
+    """Every part writes the newest version the reader knows; a newer one is refused by name."""
+    from fauna_nb.io.project_file import (
+        PROJECT_SCHEMA_VERSION,
+        STATE_VERSIONS,
+        ProjectFileVersionError,
+    )
+
+    p = small_project()
+    p.new_keypoint([20.0, 30.0], name="hoof", frame=0)
+    p.pull_settings = fauna_nb.capture.PullSettings()
+    manifest, arrays = project_to_state(p)
+    assert manifest["project_schema"] == PROJECT_SCHEMA_VERSION
+    written = {}
+    for key in STATE_VERSIONS:
+        value = manifest.get(key)
+        states = value if isinstance(value, list) else [value]
+        states = [s["state"] if key == "anchors" else s for s in states if s is not None]
+        written[key] = {s["version"] for s in states}
+    assert written == {k: {v} for k, v in STATE_VERSIONS.items()}
+    for key, where in (("motion", lambda m: m["motion"]), ("tracks", lambda m: m["tracks"][0]),
+                       ("anchors", lambda m: m["anchors"][0]["state"])):
+        m = copy.deepcopy(manifest)
+        where(m)["version"] = STATE_VERSIONS[key] + 1
+        with pytest.raises(ProjectFileVersionError, match=rf"p\.fauna: its {key} were written "
+                                                          "by a newer fauna_nb"):
+            _load(m, dict(arrays), p)
+    m = copy.deepcopy(manifest)
+    m["project_schema"] = PROJECT_SCHEMA_VERSION + 1
+    with pytest.raises(ProjectFileVersionError, match="newer fauna_nb"):
+        _load(m, dict(arrays), p)
+
+
+def test_every_part_round_trips_through_its_state(state):
+    """project_io is a loop over PARTS: each part's state loads back to the same state."""
+    from fauna_nb.project_io import PARTS
+
+    p, manifest, arrays = state
+    q = _load(copy.deepcopy(manifest), dict(arrays), p)
+    for part in PARTS:
+        (ma, aa), (mb, ab) = part.dump(p), part.dump(q)
+        assert ma == mb, part.key
+        assert sorted(aa) == sorted(ab), part.key
+        for k in aa:
+            np.testing.assert_array_equal(aa[k], ab[k])

@@ -202,6 +202,15 @@ class Pipeline:
         """Plain-data form: ``{"format", "version", "steps": [{"op", "params"}, ...]}``."""
         return {"format": _FORMAT, "version": _VERSION, "steps": [s.to_dict() for s in self._steps]}
 
+    def to_state(self) -> tuple[dict, dict]:
+        """:meth:`to_dict` and no arrays (the project file's protocol)."""
+        return self.to_dict(), {}
+
+    @classmethod
+    def from_state(cls, meta: dict, arrays=None) -> Pipeline:
+        """Inverse of :meth:`to_state`."""
+        return cls.from_dict(meta)
+
     @classmethod
     def from_dict(cls, data) -> Pipeline:
         """Inverse of :meth:`to_dict` (also accepts a bare list of steps)."""

@@ -57,8 +57,11 @@ from ._tempfiles import lock_file, locked_temp, remove_stale_temps
 
 __all__ = [
     "FORMAT",
+    "PROJECT_SCHEMA_VERSION",
     "SCHEMA_VERSION",
+    "STATE_VERSIONS",
     "Autosaver",
+    "check_project_versions",
     "file_checksum",
     "ProjectFileError",
     "ProjectFileVersionError",
@@ -71,6 +74,21 @@ __all__ = [
 FORMAT = "fauna_nb.project"
 #: Schema version written by this fauna_nb (readers accept 1 .. SCHEMA_VERSION).
 SCHEMA_VERSION = 1
+
+#: Version of a project's manifest (``content["project_schema"]``) written by this fauna_nb.
+PROJECT_SCHEMA_VERSION = 1
+#: part of a project manifest -> newest version of its ``to_state()`` this fauna_nb reads
+#: (a part's state dict carries ``"version"``; older files without one are version 1)
+STATE_VERSIONS = {
+    "skeleton": 1,
+    "pipeline": 1,
+    "tracks": 1,
+    "keypoints": 1,
+    "anchors": 1,
+    "keyframes": 1,
+    "motion": 1,
+    "pull_settings": 1,
+}
 
 _MANIFEST = "manifest.json"
 _ARRAYS = "arrays.npz"
@@ -344,6 +362,58 @@ def _check_version(doc: dict, p: Path) -> None:
             f"{doc.get('fauna_nb_version', '?')}); this fauna_nb reads up to version "
             f"{SCHEMA_VERSION}. Upgrade fauna_nb to open it."
         )
+
+
+def _part_states(manifest: dict, key: str) -> list:
+    value = manifest.get(key)
+    entries = value if isinstance(value, list) else [value]
+    if key == "anchors":
+        entries = [e.get("state") if isinstance(e, dict) else e for e in entries]
+    return [e for e in entries if isinstance(e, dict)]
+
+
+def check_project_versions(manifest: dict, name: str) -> int:
+    """The one place where the versions of a project manifest and of its parts are checked.
+
+    Parameters
+    ----------
+    manifest : dict
+        A project manifest (``content`` of the file, see :mod:`fauna_nb.project_io`).
+    name : str
+        The file's name, for messages.
+
+    Returns
+    -------
+    int
+        The manifest's ``project_schema``.
+
+    Raises
+    ------
+    ProjectFileError
+        Not a project manifest (no ``project_schema``) or a version that is not an integer.
+    ProjectFileVersionError
+        The manifest or one of its parts (:data:`STATE_VERSIONS`) was written by a
+        newer fauna_nb.
+    """
+    schema = manifest.get("project_schema")
+    if not isinstance(schema, int) or isinstance(schema, bool):
+        raise ProjectFileError(f"{name} is not a fauna_nb project file (no project_schema)")
+    if schema > PROJECT_SCHEMA_VERSION:
+        raise ProjectFileVersionError(
+            f"{name} was written by a newer fauna_nb (project schema {schema}; this version "
+            f"reads up to {PROJECT_SCHEMA_VERSION}): upgrade fauna_nb to open it"
+        )
+    for key, newest in STATE_VERSIONS.items():
+        for state in _part_states(manifest, key):
+            v = state.get("version", 1)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ProjectFileError(f"{name}: manifest [{key!r}] has an invalid version {v!r}")
+            if v > newest:
+                raise ProjectFileVersionError(
+                    f"{name}: its {key} were written by a newer fauna_nb (version {v}; this "
+                    f"version reads up to {newest}): upgrade fauna_nb to open it"
+                )
+    return schema
 
 
 def load_project_file(path) -> tuple[dict, dict[str, np.ndarray]]:

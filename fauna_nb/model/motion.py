@@ -126,6 +126,25 @@ class Motion:
             raise ValueError(f"n_frames must be >= 1, got {n_frames}")
         return cls(np.zeros((n_frames, skeleton.n_segments, 3)), np.zeros((n_frames, 3)), fps)
 
+    def to_state(self) -> tuple[dict, dict]:
+        """JSON-safe metadata and arrays (the project file's motion part).
+
+        Returns
+        -------
+        meta : dict
+            ``{"kind": "Motion", "version": 1, "fps": float}``
+        arrays : dict
+            ``rotations`` ``(n_frames, n_segments, 3)`` rad and ``root_translation``
+            ``(n_frames, 3)`` m.
+        """
+        return ({"kind": "Motion", "version": 1, "fps": self.fps},
+                {"rotations": self.rotations, "root_translation": self.root_translation})
+
+    @classmethod
+    def from_state(cls, meta: dict, arrays) -> Motion:
+        """Inverse of :meth:`to_state` (versions are checked by the project file)."""
+        return cls(arrays["rotations"], arrays["root_translation"], meta["fps"])
+
     @property
     def n_frames(self) -> int:
         """Number of frames (axis 0 of ``rotations``)."""

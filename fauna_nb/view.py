@@ -26,7 +26,14 @@ import numpy as np
 __all__ = ["Event", "LAYERS", "Layer", "MODES", "Mode", "ViewState", "shared_view"]
 
 
-class Mode(str, Enum):
+class _Words(str, Enum):
+    """A ``str`` enum printed as its value."""
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class Mode(_Words):
     """Editing modes of the frame canvas."""
 
     ADD = "add"
@@ -35,21 +42,15 @@ class Mode(str, Enum):
     DELETE = "delete"
     PAN = "pan"
 
-    def __str__(self) -> str:
-        return self.value
 
-
-class Layer(str, Enum):
+class Layer(_Words):
     """Image layers the canvas can show."""
 
     ORIGINAL = "original"
     PROCESSED = "processed"
 
-    def __str__(self) -> str:
-        return self.value
 
-
-class Event(str, Enum):
+class Event(_Words):
     """The words of the project's event bus (``project.observe(callback)``)."""
 
     # the work (Project)
@@ -70,9 +71,6 @@ class Event(str, Enum):
     LAYER = "layer"
     DRAFT = "draft"
     ERRORS = "errors"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 #: editing modes of the frame canvas (their strings)

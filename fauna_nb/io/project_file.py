@@ -352,16 +352,22 @@ def _read_members_unchecked(p: Path) -> tuple[dict, bytes]:
     return doc, npz
 
 
+def _checked_version(v, newest: int, invalid: str, newer: str) -> int:
+    """``v`` if it is an integer version in ``1..newest``; else ``invalid``/``newer`` is raised."""
+    if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+        raise ProjectFileError(invalid)
+    if v > newest:
+        raise ProjectFileVersionError(newer)
+    return v
+
+
 def _check_version(doc: dict, p: Path) -> None:
     v = doc.get("schema_version")
-    if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-        raise ProjectFileError(f"{p.name}: invalid schema_version {v!r}")
-    if v > SCHEMA_VERSION:
-        raise ProjectFileVersionError(
-            f"{p.name} was written by a newer fauna_nb (schema version {v}, written by fauna_nb "
-            f"{doc.get('fauna_nb_version', '?')}); this fauna_nb reads up to version "
-            f"{SCHEMA_VERSION}. Upgrade fauna_nb to open it."
-        )
+    _checked_version(
+        v, SCHEMA_VERSION, f"{p.name}: invalid schema_version {v!r}",
+        f"{p.name} was written by a newer fauna_nb (schema version {v}, written by fauna_nb "
+        f"{doc.get('fauna_nb_version', '?')}); this fauna_nb reads up to version "
+        f"{SCHEMA_VERSION}. Upgrade fauna_nb to open it.")
 
 
 def _part_states(manifest: dict, key: str) -> list:
@@ -396,23 +402,18 @@ def check_project_versions(manifest: dict, name: str) -> int:
         newer fauna_nb.
     """
     schema = manifest.get("project_schema")
-    if not isinstance(schema, int) or isinstance(schema, bool):
-        raise ProjectFileError(f"{name} is not a fauna_nb project file (no project_schema)")
-    if schema > PROJECT_SCHEMA_VERSION:
-        raise ProjectFileVersionError(
-            f"{name} was written by a newer fauna_nb (project schema {schema}; this version "
-            f"reads up to {PROJECT_SCHEMA_VERSION}): upgrade fauna_nb to open it"
-        )
+    _checked_version(
+        schema, PROJECT_SCHEMA_VERSION,
+        f"{name} is not a fauna_nb project file (no project_schema)",
+        f"{name} was written by a newer fauna_nb (project schema {schema}; this version "
+        f"reads up to {PROJECT_SCHEMA_VERSION}): upgrade fauna_nb to open it")
     for key, newest in STATE_VERSIONS.items():
         for state in _part_states(manifest, key):
             v = state.get("version", 1)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ProjectFileError(f"{name}: manifest [{key!r}] has an invalid version {v!r}")
-            if v > newest:
-                raise ProjectFileVersionError(
-                    f"{name}: its {key} were written by a newer fauna_nb (version {v}; this "
-                    f"version reads up to {newest}): upgrade fauna_nb to open it"
-                )
+            _checked_version(
+                v, newest, f"{name}: manifest [{key!r}] has an invalid version {v!r}",
+                f"{name}: its {key} were written by a newer fauna_nb (version {v}; this "
+                f"version reads up to {newest}): upgrade fauna_nb to open it")
     return schema
 
 

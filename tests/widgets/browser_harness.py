@@ -250,16 +250,16 @@ _STUDIO_CELLS = [
     "project = fauna_nb.Project(fauna_nb.data.race_horse(), name='browser')\n"
     "for name, c in ann['contours'].items():\n"
     "    project.new_contour(np.asarray(c['points']), name=name, frame=0)\n"
-    "project.select(None)\n"
-    "studio = fauna_nb.Studio(project STUDIO_ARGS)",
+    "studio = fauna_nb.Studio(project STUDIO_ARGS)\n"
+    "studio.view.select(None)",
     # a probe: the Python side's state, read by the test in the page
     "probe = W.HTML()\n"
     "probe.add_class('fauna-probe')\n"
     "def _state():\n"
     "    c = studio.canvas\n"
-    "    f = project.view.frame\n"
+    "    f = studio.view.frame\n"
     "    return json.dumps({'zoom': c.viewport.zoom, 'wheel': getattr(c, 'wheel_events', -1),\n"
-    "        'errors': list(project.view.errors), 'frame': f, 'draft': len(project.view.draft),\n"
+    "        'errors': list(studio.view.errors), 'frame': f, 'draft': len(studio.view.draft),\n"
     "        'npts': {n: t.n_points for n, t in project.tracks.items()},\n"
     "        'p0': {n: [float(v) for v in t.points[f, 0]] for n, t in project.tracks.items()}})\n"
     "def _probe():\n"

@@ -24,6 +24,7 @@ Screenshots are saved to ``test-artifacts/browser/``.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import shutil
 from pathlib import Path
@@ -69,32 +70,16 @@ def _shot(page, name: str) -> None:
     page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=False)
 
 
-def _wait_idle_and_run_all(page) -> None:
-    """Wait for an idle kernel (running earlier skips cells), then Run > Run All Cells."""
-    page.wait_for_selector(".jp-Notebook", timeout=60_000)
-    # Lab shows "Idle" in its status bar; Notebook 7 has no status bar but a
-    # kernel indicator in the toolbar (data-status="idle") once connected.
-    page.wait_for_function(
-        "() => /Idle/.test(document.querySelector('#jp-main-statusbar')?.textContent || '')"
-        " || (!document.querySelector('#jp-main-statusbar') && document.querySelector("
-        '\'.jp-Notebook-ExecutionIndicator[data-status="idle"], '
-        '.jp-NotebookKernelStatus-idle, [data-status="idle"]\'))',
-        timeout=90_000,
-    )
-    page.wait_for_timeout(2000)
-    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click()
-    item = page.locator(".lm-Menu-item:visible", has_text=re.compile(r"Run All Cells"))
-    item.first.wait_for(timeout=10_000)
-    item.first.click()
-
-
-def _wait_sentinel(page, kind: str) -> None:
-    where = ".jp-OutputArea-output" if kind != "voila" else "body"
-    page.wait_for_function(
-        "([sel, s]) => [...document.querySelectorAll(sel)].some(e => e.textContent.includes(s))",
-        arg=[where, SENTINEL],
-        timeout=300_000,
-    )
+@contextlib.contextmanager
+def _reported(page, server, name: str):
+    """On a failure: a screenshot, the server's log and the page's console, then re-raise."""
+    try:
+        yield
+    except Exception:
+        _shot(page, f"{name}-failure")
+        print(server.log())
+        print("\n".join(page.console_messages[-40:]))
+        raise
 
 
 def _status_text(page) -> str:
@@ -143,32 +128,19 @@ def _check_studio(page, kind: str) -> None:
 @pytest.mark.parametrize("kind", ["lab", "notebook"])
 def test_quickstart_in_jupyter(served, kind):
     with jupyter_server(kind, served) as server, chromium_page() as page:
-        page.goto(server.url(NOTEBOOK), timeout=60_000)
-        _wait_idle_and_run_all(page)
-        try:
-            _wait_sentinel(page, kind)
+        with _reported(page, server, kind):
+            open_and_run(page, server, NOTEBOOK, SENTINEL)
             _check_studio(page, kind)
-        except Exception:
-            _shot(page, f"{kind}-failure")
-            print(server.log())
-            print("\n".join(page.console_messages[-40:]))
-            raise
 
 
 def test_quickstart_in_voila(served):
     with (
         jupyter_server("voila", served, notebook=NOTEBOOK, timeout=90) as server,
         chromium_page() as page,
+        _reported(page, server, "voila"),
     ):
-        page.goto(server.url(NOTEBOOK), timeout=300_000)
-        try:
-            _wait_sentinel(page, "voila")
-            _check_studio(page, "voila")
-        except Exception:
-            _shot(page, "voila-failure")
-            print(server.log())
-            print("\n".join(page.console_messages[-40:]))
-            raise
+        open_and_run(page, server, NOTEBOOK, SENTINEL)
+        _check_studio(page, "voila")
 
 
 STUDIO_NB = "studio.ipynb"

@@ -65,7 +65,7 @@ studio = fauna_nb.Studio(project)
 studio.joint.value = project.skeleton.names[5]
 shown = W.HTML("frame: 0")
 shown.add_class("fauna-picked")
-project.observe(lambda what: setattr(shown, "value", f"frame: {{project.view.frame}}"))
+project.observe(lambda what: setattr(shown, "value", f"frame: {{studio.view.frame}}"))
 display(W.VBox([studio.widget, shown]))
 print("{SENTINEL}")
 """

@@ -75,6 +75,33 @@ class FileVideo(VideoSource):
 
     #: Name of the decoding back end.
     backend: str = ""
+    #: the last frame index that missed the cache (a walk backwards reads ahead of it)
+    _last_miss: int | None = None
+
+    def _read(self, index: int) -> np.ndarray:
+        """A cached frame, else :meth:`_decode_missed` (under the lock).
+
+        The miss is read as part of a walk backwards (keep the frames before it)
+        when the next frame is cached or the previous miss lies just ahead.
+        """
+        with self._lock:
+            self._check_open()
+            frame = self._cache.peek(index)
+            if frame is not None:
+                return frame
+            chunk = self._chunk()
+            backward = (index + 1) in self._cache or (
+                self._last_miss is not None and index < self._last_miss <= index + chunk
+            )
+            self._last_miss = index
+            return self._decode_missed(index, chunk, backward)
+
+    def _chunk(self) -> int:
+        """Frames decoded ahead of a miss (bounded by the cache)."""
+        raise NotImplementedError
+
+    def _decode_missed(self, index: int, chunk: int, backward: bool) -> np.ndarray:
+        raise NotImplementedError
 
     def __new__(cls, *args, backend: str | None = None, **options):
         if cls is FileVideo:

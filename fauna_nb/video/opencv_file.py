@@ -251,47 +251,38 @@ class OpenCVVideo(FileVideo):
         ideal = int(round(2.0 * self._seek_cost / max(self._grab_cost, 1e-6)))
         return max(1, min(self._max_chunk, room, max(4, ideal)))
 
-    def _read(self, index: int) -> np.ndarray:
-        with self._lock:
-            self._check_open()
-            frame = self._cache.peek(index)
-            if frame is not None:
-                return frame
-            chunk = self._chunk()
-            pos = self._pos
-            backward = (index + 1) in self._cache or (
-                self._last_miss is not None and index < self._last_miss <= index + chunk
-            )
-            self._last_miss = index
-            ahead = None if pos is None else index - pos
-            if ahead is not None and 0 <= ahead and ahead * self._grab_cost < self._seek_cost:
-                start = pos  # decoding forward is cheaper than seeking
+    def _decode_missed(self, index: int, chunk: int, backward: bool) -> np.ndarray:
+        """Decode frame ``index`` (not cached), keeping up to ``chunk`` frames before it."""
+        pos = self._pos
+        ahead = None if pos is None else index - pos
+        if ahead is not None and 0 <= ahead and ahead * self._grab_cost < self._seek_cost:
+            start = pos  # decoding forward is cheaper than seeking
+        else:
+            start = max(0, index - chunk + 1) if backward else index
+            if pos is not None and start <= pos <= index:
+                start = pos
             else:
-                start = max(0, index - chunk + 1) if backward else index
-                if pos is not None and start <= pos <= index:
-                    start = pos
-                else:
-                    t0 = time.perf_counter()
-                    self._seek(start)
-                    if self._grab() and self._landed(start):
-                        self._note_seek(time.perf_counter() - t0)
-                        if start == index:
-                            return self._retrieve()
-                        self._put(start, self._retrieve())
-                        start += 1
-                    else:  # the seek missed: trust only decoding forward from the start
-                        self._rewind()
-                        start = 0
-            keep_from = max(start, index - chunk + 1)
-            t0 = time.perf_counter()
-            for j in range(start, index + 1):
-                if not self._grab():
-                    return self._hit_end(j, index)
-                if j >= keep_from and j < index and j not in self._cache:
-                    self._put(j, self._retrieve())
-            frame = self._retrieve()
-            self._note_grab(time.perf_counter() - t0, index + 1 - start)
-            return frame
+                t0 = time.perf_counter()
+                self._seek(start)
+                if self._grab() and self._landed(start):
+                    self._note_seek(time.perf_counter() - t0)
+                    if start == index:
+                        return self._retrieve()
+                    self._put(start, self._retrieve())
+                    start += 1
+                else:  # the seek missed: trust only decoding forward from the start
+                    self._rewind()
+                    start = 0
+        keep_from = max(start, index - chunk + 1)
+        t0 = time.perf_counter()
+        for j in range(start, index + 1):
+            if not self._grab():
+                return self._hit_end(j, index)
+            if j >= keep_from and j < index and j not in self._cache:
+                self._put(j, self._retrieve())
+        frame = self._retrieve()
+        self._note_grab(time.perf_counter() - t0, index + 1 - start)
+        return frame
 
     def _hit_end(self, first_bad: int, index: int) -> np.ndarray:
         """Decoding forward failed at ``first_bad <= index``: the real end; shorten and raise."""

@@ -282,19 +282,10 @@ class PyAVVideo(FileVideo):
             f"file found {self._n} frames; open it with index='decode' for an exact count"
         )
 
-    def _read(self, index: int) -> np.ndarray:
-        with self._lock:
-            self._check_open()
-            frame = self._cache.peek(index)
-            if frame is not None:
-                return frame
-            chunk = self._chunk()
-            backward = (index + 1) in self._cache or (
-                self._last_miss is not None and index < self._last_miss <= index + chunk
-            )
-            self._last_miss = index
-            keep_from = index - chunk + 1 if backward else index
-            return self._decode_to(index, keep_from)
+    def _decode_missed(self, index: int, chunk: int, backward: bool) -> np.ndarray:
+        """Decode frame ``index`` (not cached), keeping up to ``chunk`` frames before it."""
+        keep_from = index - chunk + 1 if backward else index
+        return self._decode_to(index, keep_from)
 
     def _release(self) -> None:
         with self._lock:

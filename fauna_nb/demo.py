@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["anchor_residuals", "annotations_path", "build_skeleton", "load_annotations", "run_demo"]
+__all__ = ["anchor_residuals", "annotations_path", "build_skeleton", "fit_annotated_keyframe",
+           "load_annotations", "run_demo"]
 
 _METHODS = ("torque", "lsq")
 
@@ -92,6 +93,42 @@ def build_skeleton(model: dict | None = None):
     if factor != 1.0:
         sk = geometry.scale_supersegment(sk, sk.group("thoracic") + sk.group("lumbar"), factor)
     return with_limits(sk, default_horse_limits())
+
+
+def fit_annotated_keyframe(ann: dict | None = None):
+    """The model, camera and key-frame pose fitted to the annotated landmarks of frame 0.
+
+    The camera is fitted to the ``camera_landmarks``, then pose and camera
+    alternate twice (the pose moves the trunk, then the camera follows), and
+    the pose is fitted once more.
+
+    Parameters
+    ----------
+    ann : dict, optional
+        :func:`load_annotations` (read by default).
+
+    Returns
+    -------
+    skeleton : Skeleton
+    camera : OrthographicCamera
+    pose : Pose
+    residuals : dict
+        Landmark name -> pixel distance of the final pose fit.
+    """
+    from fauna_nb.capture.fit import fit_camera, fit_pose
+    from fauna_nb.model.motion import Pose
+
+    ann = load_annotations() if ann is None else ann
+    sk = build_skeleton(ann["model"])
+    landmarks = ann["landmarks"]
+    cam_points = {n: landmarks[n] for n in ann["camera_landmarks"]}
+    pose = Pose.rest(sk)
+    camera = fit_camera(sk, pose, cam_points)
+    for _ in range(2):
+        pose = fit_pose(sk, pose, camera, landmarks)
+        camera = fit_camera(sk, pose, cam_points)
+    pose, residuals = fit_pose(sk, pose, camera, landmarks, return_residuals=True)
+    return sk, camera, pose, residuals
 
 
 def anchor_residuals(project, motion, frames) -> np.ndarray:
@@ -197,12 +234,11 @@ def run_demo(out_dir, *, n_frames: int = 24, method: str = "torque",
     ValueError
         Bad ``n_frames`` or ``method``.
     """
-    from fauna_nb.capture.fit import fit_camera, fit_pose
     from fauna_nb.contours.forces import Forces
     from fauna_nb.data import race_horse
     from fauna_nb.io.bvh import write_bvh
     from fauna_nb.io.tables import write_table
-    from fauna_nb.model.motion import Motion, Pose
+    from fauna_nb.model.motion import Motion
     from fauna_nb.project import Project
 
     t0 = time.perf_counter()
@@ -219,15 +255,7 @@ def run_demo(out_dir, *, n_frames: int = 24, method: str = "torque",
     # ---- model, camera and key frame from the annotations of frame 0
     ann = load_annotations()
     key = int(ann["frame"])
-    sk = build_skeleton(ann["model"])
-    landmarks = ann["landmarks"]
-    cam_points = {n: landmarks[n] for n in ann["camera_landmarks"]}
-    pose = Pose.rest(sk)
-    camera = fit_camera(sk, pose, cam_points)
-    for _ in range(2):  # alternate: the pose moves the trunk, then the camera follows
-        pose = fit_pose(sk, pose, camera, landmarks)
-        camera = fit_camera(sk, pose, cam_points)
-    pose, fit_res = fit_pose(sk, pose, camera, landmarks, return_residuals=True)
+    sk, camera, pose, fit_res = fit_annotated_keyframe(ann)
 
     # ---- the project: only the first n_frames frames are tracked and pulled
     project = Project(video, skeleton=sk, camera=camera, name="muybridge quickstart")

@@ -182,23 +182,13 @@ def race_horse_project(path) -> Path:
     pathlib.Path
         The project file.
     """
-    from fauna_nb.capture.fit import fit_camera, fit_pose
     from fauna_nb.data import race_horse
-    from fauna_nb.demo import build_skeleton, load_annotations
-    from fauna_nb.model.motion import Pose
+    from fauna_nb.demo import fit_annotated_keyframe, load_annotations
     from fauna_nb.project import Project
 
     ann = load_annotations()
     key = int(ann["frame"])
-    sk = build_skeleton(ann["model"])
-    landmarks = ann["landmarks"]
-    cam_points = {n: landmarks[n] for n in ann["camera_landmarks"]}
-    pose = Pose.rest(sk)
-    camera = fit_camera(sk, pose, cam_points)
-    for _ in range(2):
-        pose = fit_pose(sk, pose, camera, landmarks)
-        camera = fit_camera(sk, pose, cam_points)
-    pose = fit_pose(sk, pose, camera, landmarks)
+    sk, camera, pose, _ = fit_annotated_keyframe(ann)
     project = Project(race_horse(), skeleton=sk, camera=camera, name="race horse (batch)")
     project.set_keyframe(key, pose)
     for name, c in ann["contours"].items():

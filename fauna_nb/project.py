@@ -57,6 +57,14 @@ PALETTE = (
 )
 
 
+def _free_name(prefix: str, taken) -> str:
+    """``prefix<k>`` for the first ``k >= len(taken) + 1`` not in ``taken``."""
+    k = len(taken) + 1
+    while f"{prefix}{k}" in taken:
+        k += 1
+    return f"{prefix}{k}"
+
+
 def _deprecated(old: str, new: str) -> None:
     warnings.warn(f"Project.{old} is deprecated (the Project holds no view state): use {new}",
                   DeprecationWarning, stacklevel=3)
@@ -310,10 +318,7 @@ class Project:
         """
         f = self._check_frame(frame)
         if name is None:
-            k = len(self.tracks) + 1
-            while f"contour{k}" in self.tracks:
-                k += 1
-            name = f"contour{k}"
+            name = _free_name("contour", self.tracks)
         if name in self.tracks:
             raise ValueError(f"a contour named {name!r} exists already")
         color = color or PALETTE[len(self.tracks) % len(PALETTE)]
@@ -752,10 +757,7 @@ class Project:
 
         f = self._check_frame(frame)
         if name is None:
-            k = len(self.keypoints) + 1
-            while f"keypoint{k}" in self.keypoints:
-                k += 1
-            name = f"keypoint{k}"
+            name = _free_name("keypoint", self.keypoints)
         if name in self.keypoints or name in self.tracks:
             raise ValueError(f"a contour or keypoint named {name!r} exists already")
         color = color or PALETTE[(len(self.keypoints) + 4) % len(PALETTE)]

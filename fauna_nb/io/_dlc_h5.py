@@ -170,6 +170,18 @@ def _numeric(a: np.ndarray, what: str, path: Path) -> np.ndarray:
     return a.astype(float)
 
 
+def _gather(columns, where: dict, blocks, n_rows: int, path: Path, found_in: str) -> np.ndarray:
+    """The ``(n_rows, len(columns))`` values, column ``c`` from ``blocks[b][:, j]`` with
+    ``(b, j) = where[columns[c]]``; a column without values is an error."""
+    values = np.full((n_rows, len(columns)), np.nan)
+    for c, col in enumerate(columns):
+        if col not in where:
+            raise _error(path, f"column {col} has no values in {found_in}")
+        b, j = where[col]
+        values[:, c] = blocks[b][:, j]
+    return values
+
+
 def _read_fixed(g, path: Path):
     columns, names = _labels(g, "axis0", path)
     columns = [c if isinstance(c, tuple) else (c,) for c in columns]
@@ -195,12 +207,7 @@ def _read_fixed(g, path: Path):
         for j, it in enumerate(items):
             where[it] = (b, j)
         blocks.append(vals)
-    values = np.full((len(index), len(columns)), np.nan)
-    for c, col in enumerate(columns):
-        if col not in where:
-            raise _error(path, f"column {col} has no values in any block")
-        b, j = where[col]
-        values[:, c] = blocks[b][:, j]
+    values = _gather(columns, where, blocks, len(index), path, "any block")
     return columns, names, values, index
 
 
@@ -242,12 +249,7 @@ def _read_table(g, path: Path):
             it = tuple(it) if isinstance(it, (list, tuple)) else (it,)
             where[it] = (bname, j)
         blocks[bname] = vals
-    values = np.full((len(data), len(columns)), np.nan)
-    for c, col in enumerate(columns):
-        if col not in where:
-            raise _error(path, f"column {col} has no values in the table")
-        b, j = where[col]
-        values[:, c] = blocks[b][:, j]
+    values = _gather(columns, where, blocks, len(data), path, "the table")
     if "index" not in data.dtype.names:
         raise _error(path, "table has no 'index' field")
     idx = np.asarray(data["index"])

@@ -141,16 +141,20 @@ def loads_limited(text: str, name: str, *, max_depth: int = MAX_JSON_DEPTH,
         raise error(f"{name}: not valid JSON ({exc})") from None
 
 
-def _load_json(path) -> dict:
-    p = Path(os.fspath(path))
+def read_utf8(p: Path, error=ValueError) -> str:
+    """The text of file ``p``; not UTF-8 raises ``error`` naming the file and the byte."""
     raw = p.read_bytes()
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise JSONFormatError(
+        raise error(
             f"{p.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
         ) from None
-    doc = loads_limited(text, p.name)
+
+
+def _load_json(path) -> dict:
+    p = Path(os.fspath(path))
+    doc = loads_limited(read_utf8(p, JSONFormatError), p.name)
     if not isinstance(doc, dict):
         raise JSONFormatError(f"{p.name}: expected a JSON object, got {type(doc).__name__}")
     return doc

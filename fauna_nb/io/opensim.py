@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .json_format import _atomic_write_text
+from .json_format import _atomic_write_text, read_utf8
 
 __all__ = [
     "OpenSimFormatError",
@@ -281,13 +281,7 @@ def _text_lines(path, suffix: str) -> tuple[Path, list[str]]:
     p = _check_path(path, suffix)
     if not p.is_file():
         raise FileNotFoundError(f"no {suffix} file at {p}")
-    raw = p.read_bytes()
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise OpenSimFormatError(
-            f"{p.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
-        ) from None
+    text = read_utf8(p, OpenSimFormatError)
     if text and not text.endswith(("\n", "\r")):
         raise OpenSimFormatError(
             f"{p.name}: the last line does not end with a newline: the file may be cut inside "

@@ -64,9 +64,18 @@ class BoneVolume:
         if not self.end >= self.start:
             raise ValueError(f"BoneVolume needs end >= start, got {self.start}..{self.end}")
 
-    def scaled(self, across: float, along: float = 1.0) -> BoneVolume:
-        """Copy with radii multiplied by ``across`` (the span follows the length)."""
-        del along  # the span is a fraction of the length, so it follows by itself
+    def scaled(self, across: float, along: float | None = None) -> BoneVolume:
+        """Copy with radii multiplied by ``across`` (the span follows the length).
+
+        ``along`` never had an effect (the span is a fraction of the length) and
+        is deprecated.
+        """
+        if along is not None:
+            import warnings
+
+            warnings.warn("BoneVolume.scaled(along=...) has no effect and is deprecated: the "
+                          "span is a fraction of the segment length", DeprecationWarning,
+                          stacklevel=2)
         return dataclasses.replace(
             self, radius_x=self.radius_x * across, radius_y=self.radius_y * across
         )

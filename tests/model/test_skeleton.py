@@ -99,3 +99,13 @@ def test_pose_and_motion_validation():
         Motion(np.zeros((5, 4, 3)), np.zeros((5, 3)), fps=0)
     with pytest.raises(IndexError, match="out of range"):
         m.pose(5)
+
+
+def test_bone_volume_scaled_keeps_the_span_and_deprecates_along():
+    from fauna_nb.model.skeleton import BoneVolume
+
+    v = BoneVolume("ellipsoid", 0.1, 0.2, start=0.1, end=0.9)
+    w = v.scaled(2.0)
+    assert (w.radius_x, w.radius_y, w.start, w.end) == (0.2, 0.4, 0.1, 0.9)
+    with pytest.warns(DeprecationWarning, match="along"):
+        assert v.scaled(2.0, 3.0) == w

@@ -21,26 +21,57 @@ baseline.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
 from .motion import Motion, Pose
-from .rotations import matrix_from_euler
+from .rotations import axis_indices, matrix_from_euler
 from .skeleton import Skeleton
 
 __all__ = [
+    "SkeletonArrays",
     "forward_kinematics",
     "forward_kinematics_reference",
     "joint_positions",
     "segment_endpoints",
     "points_to_world",
+    "skeleton_arrays",
 ]
 
-_AXES = {"X": 0, "Y": 1, "Z": 2}
+
+class SkeletonArrays(NamedTuple):
+    """A skeleton's constant inputs of compiled kernels, bundled (numba takes it whole).
+
+    Attributes
+    ----------
+    rest : ndarray, float64, shape (n_segments, 4, 4)
+        Rest transform of each segment in its parent's frame (metres).
+    parents : ndarray, int64, shape (n_segments,)
+        Parent index, -1 for the root; parents come before their children.
+    axes : ndarray, int64, shape (3,)
+        The Euler sequence's axes as component indices.
+    """
+
+    rest: np.ndarray
+    parents: np.ndarray
+    axes: np.ndarray
+
+
+def skeleton_arrays(skeleton: Skeleton) -> SkeletonArrays:
+    """The :class:`SkeletonArrays` of a skeleton (contiguous, the kernels' dtypes)."""
+    return SkeletonArrays(
+        np.ascontiguousarray(skeleton.rest_matrices, dtype=np.float64),
+        np.ascontiguousarray(skeleton.parents, dtype=np.int64),
+        axis_indices(skeleton.euler_sequence),
+    )
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
-def _fk_kernel(rest, parents, angles, root_t, axes, out):  # pragma: no cover - compiled
+def _fk_kernel(sk, angles, root_t, out):  # pragma: no cover - compiled
+    """World transforms ``out (F, n, 4, 4)`` from ``sk`` (SkeletonArrays), angles, root."""
+    rest, parents, axes = sk.rest, sk.parents, sk.axes
     n_frames = angles.shape[0]
     n_seg = angles.shape[1]
     rot = np.empty((3, 3))
@@ -161,15 +192,8 @@ def forward_kinematics(skeleton: Skeleton, state, out: np.ndarray | None = None)
         raise ValueError(
             f"out must be a float64 array of shape {shape}, got {out.shape} {out.dtype}"
         )
-    axes = np.array([_AXES[c] for c in skeleton.euler_sequence], dtype=np.int64)
-    _fk_kernel(
-        np.ascontiguousarray(skeleton.rest_matrices),
-        np.ascontiguousarray(skeleton.parents, dtype=np.int64),
-        np.ascontiguousarray(rot),
-        np.ascontiguousarray(trans),
-        axes,
-        out,
-    )
+    _fk_kernel(skeleton_arrays(skeleton), np.ascontiguousarray(rot), np.ascontiguousarray(trans),
+               out)
     return out[0] if single else out
 
 

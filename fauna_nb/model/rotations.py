@@ -27,6 +27,7 @@ __all__ = [
     "euler_from_matrix",
     "euler_from_quaternion",
     "matrix_from_axis_angle",
+    "axis_indices",
     "matrix_from_euler",
     "matrix_from_quaternion",
     "quaternion_from_euler",
@@ -36,7 +37,14 @@ __all__ = [
 ]
 
 DEFAULT_SEQUENCE = "XYZ"
-_AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+#: the package's one axis map: letter -> component index
+AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+_AXIS_INDEX = AXIS_INDEX
+
+
+def axis_indices(seq: str) -> np.ndarray:
+    """The axes of an Euler sequence as component indices: ``"ZXY"`` -> ``[2, 0, 1]`` (int64)."""
+    return np.array([AXIS_INDEX[c] for c in validate_sequence(seq)], dtype=np.int64)
 
 
 def validate_sequence(seq: str) -> str:

@@ -34,7 +34,7 @@ from .capture.camera import Camera, OrthographicCamera
 from .contours import ContourTrack
 from .contours.track import FrameStatus
 from .io.project_file import file_checksum
-from .model.kinematics import forward_kinematics
+from .model.kinematics import forward_kinematics, rest_world
 from .model.motion import Motion, Pose
 from .model.skeleton import Skeleton
 from .model.validation import check_skeleton
@@ -168,7 +168,7 @@ class Project:
     def default_camera(self) -> OrthographicCamera:
         """An orthographic camera showing the rest model centred, feet near the bottom."""
         w, h = self.video.width, self.video.height
-        world = forward_kinematics(self.skeleton, Pose.rest(self.skeleton))
+        world = rest_world(self.skeleton)
         pts = world[:, :3, 3]
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         size = np.maximum(hi - lo, 1e-6)

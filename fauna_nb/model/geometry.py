@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import forward_kinematics
+from .kinematics import forward_kinematics, rest_world
 from .motion import Pose
 from .rotations import euler_from_matrix, matrix_from_axis_angle, matrix_from_euler
 from .skeleton import Skeleton
@@ -605,7 +605,7 @@ def _level_with_hind_legs(sk: Skeleton, hind: list[str]) -> Skeleton:
     pos = landmark_positions(sk, None, _contacts(sk))
     fore = np.mean([p[1] for n, p in pos.items() if n[1] == "F"])
     back = np.mean([p[1] for n, p in pos.items() if n[1] == "H"])
-    world = forward_kinematics(sk, Pose.rest(sk))
+    world = rest_world(sk)
     drop = world[sk.index("LH_stifle"), 1, 3] - world[sk.index("LH_coffin"), 1, 3]
     k = 1.0 + (back - fore) / drop
     if abs(k - 1.0) < 1e-15:
@@ -653,7 +653,7 @@ def apply_conformation(skeleton: Skeleton, name: str) -> Skeleton:
     fore = [f"{s}F_{j}" for s in "LR" for j in ("elbow", "carpus", "fetlock", "pastern")]
     hind = [f"{s}H_{j}" for s in "LR" for j in ("stifle", "hock", "fetlock", "pastern")]
     # legs: equal rise fore and hind, so the back stays level
-    world = forward_kinematics(sk, Pose.rest(sk))
+    world = rest_world(sk)
     joints = {n: world[i, :3, 3] for i, n in enumerate(sk.names)}
     drop_f = joints["LF_elbow"][1] - joints["LF_coffin"][1]
     drop_h = joints["LH_stifle"][1] - joints["LH_coffin"][1]

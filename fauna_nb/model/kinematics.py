@@ -37,6 +37,7 @@ __all__ = [
     "joint_positions",
     "segment_endpoints",
     "points_to_world",
+    "rest_world",
     "skeleton_arrays",
 ]
 
@@ -216,6 +217,11 @@ def forward_kinematics_reference(skeleton: Skeleton, state) -> np.ndarray:
             else:
                 out[f, i] = out[f, p] @ local
     return out[0] if single else out
+
+
+def rest_world(skeleton: Skeleton) -> np.ndarray:
+    """World transforms ``(n_segments, 4, 4)`` of the rest posture (zero joint angles)."""
+    return forward_kinematics(skeleton, Pose.rest(skeleton))
 
 
 def joint_positions(skeleton: Skeleton, state) -> np.ndarray:

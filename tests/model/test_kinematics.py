@@ -88,3 +88,19 @@ def test_bad_state():
         forward_kinematics(sk, Pose(np.zeros((3, 3))))
     with pytest.raises(TypeError, match="Pose, a Motion"):
         forward_kinematics(sk, np.zeros((2, 3)))
+
+
+def test_rest_world_and_the_bundled_kernel_inputs():
+    from fauna_nb.model.kinematics import rest_world, skeleton_arrays
+    from fauna_nb.model.presets import horse
+    from fauna_nb.model.rotations import axis_indices
+
+    sk = horse()
+    np.testing.assert_allclose(rest_world(sk),
+                               forward_kinematics_reference(sk, Pose.rest(sk)), atol=1e-12)
+    arrs = skeleton_arrays(sk)
+    assert arrs.rest.shape == (sk.n_segments, 4, 4) and arrs.parents.dtype == np.int64
+    assert arrs.axes.tolist() == [{"X": 0, "Y": 1, "Z": 2}[c] for c in sk.euler_sequence]
+    assert axis_indices("ZXY").tolist() == [2, 0, 1]
+    with pytest.raises(ValueError, match="Euler sequence"):
+        axis_indices("XXY")

@@ -25,7 +25,7 @@ ALLOWED = {
     "capture": {"model", "image", "video", "contours", "motion"},
     "motion": {"model"},
     "io": {"model", "video", "image", "contours", "capture", "motion"},
-    "data": {"io", "video", "model"},
+    "data": {"io", "video", "model", "image"},
     "view": set(),
     "project_io": {*CORE, "view"},
     "project": {*CORE, "project_io", "view"},

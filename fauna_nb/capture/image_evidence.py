@@ -62,21 +62,9 @@ def image_silhouette(image, *, ground_y: int | None = None, blur: int = 3,
     ValueError
         Not an ``(h, w[, 3])`` uint8 image.
     """
-    import cv2
+    from ..image.silhouette import otsu_silhouette
 
-    img = np.asarray(image)
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-    if img.ndim != 2 or img.dtype != np.uint8:
-        raise ValueError(f"image must be (h, w[, 3]) uint8, got {img.shape} {img.dtype}")
-    if blur:
-        img = cv2.GaussianBlur(img, (int(blur), int(blur)), 0)
-    flag = cv2.THRESH_BINARY_INV if dark else cv2.THRESH_BINARY
-    _, mask = cv2.threshold(img, 0, 255, flag + cv2.THRESH_OTSU)
-    mask = mask > 0
-    if ground_y is not None:
-        mask[int(ground_y):] = False
-    return mask
+    return otsu_silhouette(image, blur=blur, dark=dark, ground_y=ground_y)
 
 
 def model_silhouette(skeleton: Skeleton, pose, camera: Camera, size) -> np.ndarray:

@@ -168,16 +168,9 @@ def otsu_mask(image, *, blur: int = 3, ground_y: int | None = None, min_area: in
     import cv2
     import numpy as np
 
-    img = np.asarray(image)
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-    if img.ndim != 2 or img.dtype != np.uint8:
-        raise ValueError(f"expected an (h, w[, 3]) uint8 image, got {img.shape} {img.dtype}")
-    if blur:
-        img = cv2.GaussianBlur(img, (blur, blur), 0)
-    _, mask = cv2.threshold(img, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
-    if ground_y is not None:
-        mask[int(ground_y):] = 0
+    from fauna_nb.image.silhouette import otsu_silhouette
+
+    mask = otsu_silhouette(image, blur=blur, dark=True, ground_y=ground_y).astype(np.uint8) * 255
     if open_px:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(open_px), int(open_px)))
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)

@@ -106,6 +106,19 @@ def _first_hit(code, rx, ry, z0, z1, o, d):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _segment_hit(world, vol, i, o, d, ol, dl):  # pragma: no cover - compiled
+    """First hit of the ray ``o + t d`` (world) with segment ``i``'s volume; ``ol``, ``dl``
+    are scratch for the ray in the segment's frame."""
+    for r in range(3):
+        ol[r] = 0.0
+        dl[r] = 0.0
+        for k in range(3):
+            ol[r] += world[i, k, r] * (o[k] - world[i, k, 3])
+            dl[r] += world[i, k, r] * d[k]
+    return _first_hit(vol[i, 0], vol[i, 1], vol[i, 2], vol[i, 3], vol[i, 4], ol, dl)
+
+
+@numba.njit(cache=True, nogil=True)
 def _hidden_kernel(world, vol, parents, pts, pseg, cam_d, adjacent, tol, out):  # pragma: no cover
     n = world.shape[0]
     m = pts.shape[0]
@@ -135,13 +148,7 @@ def _hidden_kernel(world, vol, parents, pts, pseg, cam_d, adjacent, tol, out):  
         s = pseg[j]
         t_ref = t_anchor
         if s >= 0 and vol[s, 0] != 0.0:
-            for r in range(3):
-                ol[r] = 0.0
-                dl[r] = 0.0
-                for k in range(3):
-                    ol[r] += world[s, k, r] * (o[k] - world[s, k, 3])
-                    dl[r] += world[s, k, r] * d[k]
-            t_own = _first_hit(vol[s, 0], vol[s, 1], vol[s, 2], vol[s, 3], vol[s, 4], ol, dl)
+            t_own = _segment_hit(world, vol, s, o, d, ol, dl)
             if t_own < t_ref:
                 t_ref = t_own
         for i in range(n):
@@ -150,13 +157,7 @@ def _hidden_kernel(world, vol, parents, pts, pseg, cam_d, adjacent, tol, out):  
                 continue
             if adjacent and s >= 0 and (parents[s] == i or parents[i] == s):
                 continue
-            for r in range(3):
-                ol[r] = 0.0
-                dl[r] = 0.0
-                for k in range(3):
-                    ol[r] += world[i, k, r] * (o[k] - world[i, k, 3])
-                    dl[r] += world[i, k, r] * d[k]
-            t = _first_hit(code, vol[i, 1], vol[i, 2], vol[i, 3], vol[i, 4], ol, dl)
+            t = _segment_hit(world, vol, i, o, d, ol, dl)
             if t < t_ref - tol:
                 out[j] = True
                 break

@@ -41,26 +41,10 @@ _FRACTIONS = (0.2, 0.5, 0.8)
 
 def image_silhouette(image, *, ground_y: int | None = None, blur: int = 3,
                      dark: bool = True) -> np.ndarray:
-    """The animal's mask by Otsu's threshold.
+    """The animal's mask ``(h, w)`` bool by Otsu's threshold.
 
-    Parameters
-    ----------
-    image : ndarray, shape (h, w) or (h, w, 3), uint8
-    ground_y : int, optional
-        Rows from this one down are background (the ground line and shadows).
-    blur : int
-        Odd Gaussian kernel size before thresholding (0: none).
-    dark : bool
-        The animal is darker than the background (True) or lighter.
-
-    Returns
-    -------
-    ndarray of bool, shape (h, w)
-
-    Raises
-    ------
-    ValueError
-        Not an ``(h, w[, 3])`` uint8 image.
+    The same as :func:`fauna_nb.image.silhouette.otsu_silhouette` (its
+    parameters and errors), kept here beside :func:`model_silhouette`.
     """
     from ..image.silhouette import otsu_silhouette
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pythreejs as p3
 
+from ..view import Event as E
 from ..view import shared_view
 
 __all__ = ["SkeletonView", "look_at_quaternion"]
@@ -199,15 +200,15 @@ class SkeletonView:
         if self.session is not None and self.session.playing:
             self._stale = True  # catch_up() when playback stops
             return
-        if "skeleton" in what and self._volumes:
+        if E.SKELETON in what and self._volumes:
             for mesh in self._volumes:
                 if mesh is not None:
                     self._root.remove(mesh)
             self._volumes = []
             self._build_volumes()
-        if what & {"frame", "motion", "skeleton", "selection_joint", "keyframes", "camera"}:
+        if what & {E.FRAME, E.MOTION, E.SKELETON, E.SELECTION_JOINT, E.KEYFRAMES, E.CAMERA}:
             self.update()
-        if self.show_image and what & {"frame", "layer", "pipeline"}:
+        if self.show_image and what & {E.FRAME, E.LAYER, E.PIPELINE}:
             self._texture.data = self._texture_data()
 
     def catch_up(self) -> None:

@@ -21,6 +21,7 @@ import ipywidgets as W
 import numpy as np
 
 from ..view import LAYERS, MODES
+from ..view import Event as E
 from .curves import MotionCurves
 from .frame_canvas import FrameCanvas
 from .session import FORCE_PRESETS, StudioSession, key_span, segment_group, track_between_keys
@@ -703,31 +704,31 @@ class Studio:
             self.refresh()
 
     def _on_project_change(self, what: set[str]) -> None:
-        if "errors" in what:
+        if E.ERRORS in what:
             errors = self.view.errors
             if errors and len(errors) != self._n_errors and not self.session.running:
                 self.session.fail(self.session.app_words(errors[-1]))
             self._n_errors = len(errors)
-        elif self.session.error is not None and what - {"frame", "draft"}:
+        elif self.session.error is not None and what - {E.FRAME, E.DRAFT}:
             # the next successful change clears the error bar (the log keeps it)
             self.session.error = None
             self._show_messages()
-        if "frame" in what:
+        if E.FRAME in what:
             self.plot.set_frame(self.view.frame)  # cheap: also while playing
-        if what & {"frame", "selection"} and not self.session.playing:
+        if what & {E.FRAME, E.SELECTION} and not self.session.playing:
             p = self.project
             start, stop = key_span(p, self.view.frame, self.view.selected)
             self.track_from.value, self.track_to.value = start, stop
         if what & {
-            "contours",
-            "selection",
-            "mode",
-            "layer",
-            "frame",
-            "anchors",
-            "keyframes",
-            "motion",
-            "draft",
+            E.CONTOURS,
+            E.SELECTION,
+            E.MODE,
+            E.LAYER,
+            E.FRAME,
+            E.ANCHORS,
+            E.KEYFRAMES,
+            E.MOTION,
+            E.DRAFT,
         }:
             if self.session.playing:
                 return  # refreshed when playback stops

@@ -20,6 +20,7 @@ import time
 import ipywidgets as W
 import numpy as np
 
+from ..model.geometry import CONFORMATIONS
 from ..view import LAYERS, MODES
 from ..view import Event as E
 from .curves import MotionCurves
@@ -351,7 +352,7 @@ class Studio:
             tooltip="height at the withers in hands (1 hh = 4 in = 10.16 cm)",
         )
         self.conformation = W.Dropdown(
-            options=["(keep)", "pony", "arabian_yearling", "warmblood", "percheron"],
+            options=["(keep)", *CONFORMATIONS],
             description="type", layout=W.Layout(width="220px"),
         )
         self.rescale_button = W.Button(description="rescale model", icon="arrows-alt",

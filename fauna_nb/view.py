@@ -18,7 +18,6 @@ pass and compare plain strings (``view.set_mode("edit")``, ``"frame" in what``).
 from __future__ import annotations
 
 import contextlib
-import traceback
 from enum import Enum
 
 import numpy as np
@@ -121,7 +120,6 @@ class ViewState:
         self.layer = _choice(Layer, layer, "layer").value
         self.draft: list = []
         self.errors: list = []
-        self.last_traceback: str | None = None
 
     def __repr__(self) -> str:
         return (f"ViewState(frame={self.frame}, selected={self.selected!r}, "
@@ -163,7 +161,6 @@ class ViewState:
         except Exception as exc:  # noqa: BLE001 - shown to the user, not swallowed
             self.errors.append(f"{type(exc).__name__}: {exc}")
             self.errors[:] = self.errors[-20:]
-            self.last_traceback = traceback.format_exc()
             self._notify(Event.ERRORS)
 
     # ------------------------------------------------------------------ view

@@ -41,42 +41,14 @@ _FRACTIONS = (0.2, 0.5, 0.8)
 
 def image_silhouette(image, *, ground_y: int | None = None, blur: int = 3,
                      dark: bool = True) -> np.ndarray:
-    """The animal's mask by Otsu's threshold.
+    """The animal's mask ``(h, w)`` bool by Otsu's threshold.
 
-    Parameters
-    ----------
-    image : ndarray, shape (h, w) or (h, w, 3), uint8
-    ground_y : int, optional
-        Rows from this one down are background (the ground line and shadows).
-    blur : int
-        Odd Gaussian kernel size before thresholding (0: none).
-    dark : bool
-        The animal is darker than the background (True) or lighter.
-
-    Returns
-    -------
-    ndarray of bool, shape (h, w)
-
-    Raises
-    ------
-    ValueError
-        Not an ``(h, w[, 3])`` uint8 image.
+    The same as :func:`fauna_nb.image.silhouette.otsu_silhouette` (its
+    parameters and errors), kept here beside :func:`model_silhouette`.
     """
-    import cv2
+    from ..image.silhouette import otsu_silhouette
 
-    img = np.asarray(image)
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-    if img.ndim != 2 or img.dtype != np.uint8:
-        raise ValueError(f"image must be (h, w[, 3]) uint8, got {img.shape} {img.dtype}")
-    if blur:
-        img = cv2.GaussianBlur(img, (int(blur), int(blur)), 0)
-    flag = cv2.THRESH_BINARY_INV if dark else cv2.THRESH_BINARY
-    _, mask = cv2.threshold(img, 0, 255, flag + cv2.THRESH_OTSU)
-    mask = mask > 0
-    if ground_y is not None:
-        mask[int(ground_y):] = False
-    return mask
+    return otsu_silhouette(image, blur=blur, dark=dark, ground_y=ground_y)
 
 
 def model_silhouette(skeleton: Skeleton, pose, camera: Camera, size) -> np.ndarray:

@@ -32,6 +32,7 @@ import numpy as np
 
 from fauna_nb.model.kinematics import forward_kinematics
 from fauna_nb.model.motion import Pose
+from fauna_nb.model.rotations import axis_indices
 from fauna_nb.model.skeleton import Skeleton
 from fauna_nb.model.validation import check_pose, check_skeleton
 
@@ -659,8 +660,6 @@ class _ScaledFK:
     """
 
     def __init__(self, skeleton: Skeleton, groups: Sequence[str], tg: Sequence[FitTarget]):
-        from fauna_nb.model.kinematics import _AXES as _FK_AXES
-
         self.groups = list(groups)
         n = skeleton.n_segments
         self.member = np.full(n, -1, dtype=np.intp)
@@ -669,14 +668,14 @@ class _ScaledFK:
                                    dtype=np.intp)] = gi
         self.rest = np.ascontiguousarray(skeleton.rest_matrices, dtype=float)
         self.parents = np.ascontiguousarray(skeleton.parents, dtype=np.int64)
-        self.axes = np.array([_FK_AXES[c] for c in skeleton.euler_sequence], dtype=np.int64)
+        self.axes = axis_indices(skeleton.euler_sequence)
         self.seg = np.array([t.segment for t in tg], dtype=np.intp)
         self.loc = np.array([t.local for t in tg], dtype=float).reshape(-1, 3)
         self.out = np.empty((1, n, 4, 4))
 
     def points(self, logf, rot, trans) -> np.ndarray:
         """World positions ``(n_targets, 3)`` with length factors ``exp(logf)``."""
-        from fauna_nb.model.kinematics import _fk_kernel
+        from fauna_nb.model.kinematics import SkeletonArrays, _fk_kernel
 
         fseg = np.ones(len(self.member))
         m = self.member >= 0
@@ -684,8 +683,9 @@ class _ScaledFK:
         rest = self.rest.copy()
         has = self.parents >= 0
         rest[has, 2, 3] *= fseg[self.parents[has]]
-        _fk_kernel(rest, self.parents, np.ascontiguousarray(rot, dtype=float)[None],
-                   np.ascontiguousarray(trans, dtype=float)[None], self.axes, self.out)
+        _fk_kernel(SkeletonArrays(rest, self.parents, self.axes),
+                   np.ascontiguousarray(rot, dtype=float)[None],
+                   np.ascontiguousarray(trans, dtype=float)[None], self.out)
         w = self.out[0]
         loc = self.loc.copy()
         loc[:, 2] *= fseg[self.seg]

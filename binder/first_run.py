@@ -38,9 +38,13 @@ client = NotebookClient(nb, timeout=900, kernel_name="python3",
 t0 = time.perf_counter()
 with client.setup_kernel():
     t1 = time.perf_counter()
+    cells = []
     for i, cell in enumerate(nb.cells):
+        tc = time.perf_counter()
         client.execute_cell(cell, i)
+        cells.append((time.perf_counter() - tc, i))
     t2 = time.perf_counter()
+print("slowest cells:", ", ".join(f"{i}: {t:.1f} s" for t, i in sorted(cells)[::-1][:5]))
 print(f"{t1 - t0:.2f} {t2 - t1:.2f}")
 """
 
@@ -56,7 +60,9 @@ def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float]:
          str(repo / "notebooks")],
         check=True, capture_output=True, text=True, env=env, cwd=repo,
     )
-    start, execute = (float(v) for v in out.stdout.split()[-2:])
+    lines = out.stdout.strip().splitlines()
+    print(lines[-2], flush=True)
+    start, execute = (float(v) for v in lines[-1].split())
     return start, execute
 
 

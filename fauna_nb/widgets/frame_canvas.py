@@ -18,12 +18,19 @@ exactly where they are drawn at any displayed size. Drawing is
 batched in ``hold_canvas`` with ndarray point batches, and everything is
 redrawn when a page connects (``on_client_ready``), so Voila and page reloads
 show a complete canvas.
+
+Beside the canvas, a :class:`~fauna_nb.widgets.canvas_front.CanvasFront` in
+the page (``front``) decides about the wheel (zoom only when the canvas is
+active or with Ctrl / Cmd, page scrolling otherwise) and, while playing, draws
+the streamed frames with their overlay (:meth:`FrameCanvas.overlay_items`)
+itself, dropping those that arrive after the pause click.
 """
 
 from __future__ import annotations
 
 import math
 import threading
+import uuid
 from collections import OrderedDict
 
 import cv2
@@ -31,6 +38,7 @@ import numpy as np
 from ipycanvas import MultiCanvas, hold_canvas
 from ipycanvas.canvas import COMMANDS
 
+from .canvas_front import CanvasFront
 from .session import StudioSession
 from .viewport import Viewport
 
@@ -40,6 +48,7 @@ HANDLE_RADIUS = 4.0
 PICK_RADIUS = 10.0  # canvas pixels within which a press grabs a point
 WHEEL_STEP = 1.25  # zoom factor per wheel notch
 JPEG_QUALITY = 80  # frames go to the page as JPEG (3-channel), as ipycanvas does
+PLAY_JPEG_QUALITY = 70  # while playing: a smaller message, faster to decode
 JPEG_CACHE = 96  # encoded frames kept (a loop of a short clip replays from here)
 #: ipycanvas batches drawing through one module-level manager: one lock for all canvases
 _DRAW_LOCK = threading.RLock()
@@ -79,6 +88,10 @@ class FrameCanvas:
         cw, ch = self._viewport.canvas_size
         self.widget = MultiCanvas(3, width=cw, height=ch)
         self.widget.add_class("fauna-frame-canvas")
+        self.css_class = f"fauna-fc-{uuid.uuid4().hex[:12]}"  # this canvas, for its front
+        self.widget.add_class(self.css_class)
+        #: the page-side piece: wheel routing and streamed playback (see canvas_front)
+        self.front = CanvasFront(self.css_class, on_wheel=self.on_front_wheel)
         # shown at the output's width (never wider than its resolution), aspect kept
         self.widget.layout.width = "100%"
         self.widget.layout.max_width = f"{cw}px"
@@ -86,7 +99,7 @@ class FrameCanvas:
         self._frame_buffer = np.empty((ch, cw, 3), np.uint8)
         self._jpeg: OrderedDict = OrderedDict()  # (frame, layer, viewport) -> bytes
         self._jpeg_lock = threading.Lock()
-        self.session.prepare_frame = self.encode_frame
+        self.session.prepare_frame = self.encode_play_frame
         self.redraw_count = 0
         self.wheel_events = 0
         self._layers_cleared = False
@@ -152,6 +165,11 @@ class FrameCanvas:
         picture for the browser.
         """
         playing = self.session.playing
+        if playing and self.front.ready:  # the page draws the frame and its overlay itself
+            f = self.project.view.frame
+            self.front.send_frame(f, self.encode_play_frame(f), self.overlay_items(f, json=True))
+            self.redraw_count += 1
+            return
         with _DRAW_LOCK, hold_canvas():
             if playing:
                 if not self._layers_cleared:
@@ -167,18 +185,23 @@ class FrameCanvas:
                 self.draw_interaction()
         self.redraw_count += 1
 
-    def _jpeg_key(self, frame: int):
+    def _jpeg_key(self, frame: int, quality: int):
         vp = self._viewport
-        return (int(frame), self.project.view.layer, vp.zoom, vp.x0, vp.y0, vp.canvas_size)
+        return (int(frame), self.project.view.layer, vp.zoom, vp.x0, vp.y0, vp.canvas_size,
+                int(quality))
 
-    def encode_frame(self, frame: int | None = None) -> bytes:
+    def encode_play_frame(self, frame: int | None = None) -> bytes:
+        """:meth:`encode_frame` at the playback quality (``PLAY_JPEG_QUALITY``)."""
+        return self.encode_frame(frame, quality=PLAY_JPEG_QUALITY)
+
+    def encode_frame(self, frame: int | None = None, quality: int = JPEG_QUALITY) -> bytes:
         """The frame as shown (layer, zoom and pan) encoded as JPEG, cached.
 
-        The player calls this for the next frame while it waits for that
-        frame's time, so showing it costs only the send.
+        The player calls this (at ``PLAY_JPEG_QUALITY``) for the next frame
+        while it waits for that frame's time, so showing it costs only the send.
         """
         f = self.project.view.frame if frame is None else int(frame)
-        key = self._jpeg_key(f)
+        key = self._jpeg_key(f, quality)
         with self._jpeg_lock:
             data = self._jpeg.get(key)
             if data is not None:
@@ -188,7 +211,7 @@ class FrameCanvas:
         cw, ch = self._viewport.canvas_size
         view = self._viewport.render(image, out=np.empty((ch, cw, 3), np.uint8))
         ok, buf = cv2.imencode(
-            ".jpg", cv2.cvtColor(view, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
+            ".jpg", cv2.cvtColor(view, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, int(quality)]
         )
         if not ok:  # pragma: no cover - OpenCV always encodes uint8 RGB
             raise RuntimeError("JPEG encoding of the frame failed")
@@ -211,58 +234,88 @@ class FrameCanvas:
             image = self.project.display_image()
             layer.put_image_data(self._viewport.render(image, out=self._frame_buffer), 0, 0)
             return
+        quality = PLAY_JPEG_QUALITY if self.session.playing else JPEG_QUALITY
         manager.send_draw_command(
-            layer, COMMANDS["putImageData"], [0, 0], [self.encode_frame()]
+            layer, COMMANDS["putImageData"], [0, 0], [self.encode_frame(quality=quality)]
         )
 
-    def draw_overlay(self, layer=None) -> None:
-        """Draw contours, anchors and the projected skeleton on layer 1 (or on ``layer``)."""
-        if layer is None:
-            layer = self.widget[1]
-            layer.clear()
+    def overlay_items(self, frame: int | None = None, *, json: bool = False) -> list[dict]:
+        """What the overlay layer shows for a frame, as drawing items (canvas pixels).
+
+        Each item is a dict with ``op`` (``"segments"``: points ``(n, 2, 2)``;
+        ``"lines"``: a polyline ``(n, 2)``, ``closed``; ``"circles"``: centres
+        ``(n, 2)`` of radius ``size``; ``"squares"``: centres ``(n, 2)`` of
+        side ``size``), ``color``, ``fill`` (else stroked), ``width`` and
+        ``dash``. In draw order: the projected skeleton, the contours with
+        their handles (hidden points ringed), the anchors. With ``json=True``
+        points are flat lists rounded to 0.1 px (for the page).
+        """
         vp = self._viewport
-        frame = self.project.view.frame
+        frame = self.project.view.frame if frame is None else int(frame)
+        items: list[dict] = []
+
+        def add(op, points, color, *, fill=False, width=1.0, size=0.0, dash=(), closed=False):
+            items.append({"op": op, "points": points, "color": color, "fill": fill,
+                          "width": width, "size": size, "dash": list(dash), "closed": closed})
+
         skel = self.project.projected_skeleton(frame)
         if skel is not None:
             starts, ends = (vp.to_canvas(a) for a in skel)
-            layer.stroke_style = "#00d0ff"
-            layer.line_width = 2
             segs = np.stack([starts, ends], axis=1)
             ok = np.isfinite(segs).all(axis=(1, 2))
             if ok.any():
-                layer.stroke_line_segments(segs[ok])
-            layer.fill_style = "#00d0ff"
+                add("segments", segs[ok], "#00d0ff", width=2)
             pts = starts[np.isfinite(starts).all(axis=1)]
             if len(pts):
-                layer.fill_circles(pts[:, 0], pts[:, 1], 2.5)
+                add("circles", pts, "#00d0ff", fill=True, size=2.5)
         for name, track in self.project.tracks.items():
             pts = track.points[frame]
             ok = np.isfinite(pts).all(axis=1)
             if ok.sum() == 0:
                 continue
             c = vp.to_canvas(pts[ok])
-            status = self.project.frame_status(name, frame)
-            layer.stroke_style = track.color
-            layer.line_width = 3 if name == self.project.view.selected else 2
-            layer.set_line_dash(STATUS_DASH.get(status, []))
+            width = 3 if name == self.project.view.selected else 2
             if len(c) > 1:
-                closed = bool(track.closed)
-                layer.stroke_lines(np.vstack([c, c[:1]]) if closed else c)
-            layer.set_line_dash([])
-            layer.fill_style = track.color
-            layer.fill_circles(c[:, 0], c[:, 1], HANDLE_RADIUS)
+                add("lines", c, track.color, width=width, closed=bool(track.closed),
+                    dash=STATUS_DASH.get(self.project.frame_status(name, frame), []))
+            add("circles", c, track.color, fill=True, size=HANDLE_RADIUS)
             hidden = self.project.hidden_points(name, frame)
             if hidden is not None and hidden[ok].any():
-                h = c[hidden[ok]]
-                layer.stroke_style = "#ffffff"
-                layer.stroke_circles(h[:, 0], h[:, 1], HANDLE_RADIUS + 2)
+                add("circles", c[hidden[ok]], "#ffffff", width=width, size=HANDLE_RADIUS + 2)
         anchors = self.project.projected_anchors(frame)
         if anchors is not None and len(anchors):
             a = vp.to_canvas(anchors)
             a = a[np.isfinite(a).all(axis=1)]
-            layer.fill_style = "#ffe000"
             if len(a):
-                layer.fill_rects(a[:, 0] - 2, a[:, 1] - 2, 4, 4)
+                add("squares", a, "#ffe000", fill=True, size=4)
+        if json:
+            for it in items:
+                it["points"] = np.round(np.asarray(it["points"], float), 1).ravel().tolist()
+        return items
+
+    def draw_overlay(self, layer=None) -> None:
+        """Draw contours, anchors and the projected skeleton on layer 1 (or on ``layer``)."""
+        if layer is None:
+            layer = self.widget[1]
+            layer.clear()
+        for it in self.overlay_items():
+            p, size = it["points"], it["size"]
+            layer.line_width = it["width"]
+            layer.set_line_dash(it["dash"])
+            if it["fill"]:
+                layer.fill_style = it["color"]
+            else:
+                layer.stroke_style = it["color"]
+            if it["op"] == "segments":
+                layer.stroke_line_segments(p)
+            elif it["op"] == "lines":
+                layer.stroke_lines(np.vstack([p, p[:1]]) if it["closed"] else p)
+            elif it["op"] == "circles":
+                draw = layer.fill_circles if it["fill"] else layer.stroke_circles
+                draw(p[:, 0], p[:, 1], size)
+            elif it["op"] == "squares":
+                layer.fill_rects(p[:, 0] - size / 2, p[:, 1] - size / 2, size, size)
+        layer.set_line_dash([])
 
     def draw_interaction(self) -> None:
         """Draw the draft contour and the grabbed point on layer 2."""
@@ -397,8 +450,21 @@ class FrameCanvas:
         if self.session.drag is not None:
             self.on_mouse_up(x, y)
 
+    def on_front_wheel(self, delta_y: float, x: float, y: float) -> None:
+        """A wheel step the page let through (the canvas is active, or Ctrl / Cmd was held):
+        zoom in (``delta_y < 0``) or out about the pointer at canvas ``(x, y)``."""
+        self.wheel_events += 1
+        self.session.pointer = (x, y)
+        if not delta_y:
+            return
+        with self.project.reporting_errors():
+            self.zoom(WHEEL_STEP if delta_y < 0 else 1 / WHEEL_STEP, (x, y))
+
     def on_mouse_wheel(self, delta_x: float, delta_y: float) -> None:
         """Wheel (ipycanvas 0.14 sends the wheel's ``deltaX, deltaY``, no position).
+
+        Only in a page without the canvas's front (which keeps wheel events
+        from ipycanvas and sends them to :meth:`on_front_wheel`).
 
         When the canvas is active (clicked, and the pointer has not left it
         since), zoom in (``delta_y < 0``) or out about the last pointer

@@ -64,6 +64,7 @@ class Studio:
             SkeletonView(project, show_volumes=True, session=self.session) if show_3d else None
         )
         self.timeline = Timeline(project, width=canvas_width, session=self.session)
+        self.timeline.attach_canvas(self.canvas)  # pause and frames in flight via the page
         self._stop_event = threading.Event()
         self._syncing = False
         self._worker: threading.Thread | None = None

@@ -4,6 +4,13 @@ Playback runs in a :class:`~fauna_nb.widgets.player.Player` at the video's
 frame rate (not a Play widget's interval); while it plays the slider and the
 labels follow at a few updates per second, and everything is brought in line
 when it pauses.
+
+With a frame canvas attached (:meth:`Timeline.attach_canvas`), the play
+button is linked in the page to the canvas's front (``jslink``): the page
+stops drawing at the pause click without waiting for the kernel, the player
+counts the frames in flight from the front's acknowledgements, and at a
+pause the project goes to the frame the page showed last, so the picture does
+not jump.
 """
 
 from __future__ import annotations
@@ -113,6 +120,9 @@ class Timeline:
         self._seq = 0
         self._ack_seq: int | None = None
         self._ack.observe(self._on_ack, names="value")
+        self.front = None  # the frame canvas's CanvasFront (attach_canvas)
+        self._front_link = None
+        self._user_pause = False
         self.player = Player(
             n, fps, self._show_playing, on_stop=self._on_player_stop,
             prepare=self._prepare, lag=self._lag, max_in_flight=MAX_IN_FLIGHT,
@@ -147,23 +157,47 @@ class Timeline:
         self.refresh()
 
     # ------------------------------------------------------------------ playback
+    def attach_canvas(self, canvas) -> None:
+        """Play through ``canvas``'s front (a :class:`~fauna_nb.widgets.FrameCanvas`).
+
+        Links the play button to the front's ``playing`` in the page and takes
+        the frames in flight from the front's acknowledgements.
+        """
+        front = getattr(canvas, "front", None)
+        if front is None:
+            raise TypeError(f"expected a FrameCanvas with a front, got {type(canvas).__name__}")
+        if self._front_link is not None:
+            self._front_link.unlink()
+        self.front = front
+        front.playing = bool(self.play_button.value)
+        self._front_link = W.jslink((self.play_button, "value"), (front, "playing"))
+
     def _on_play_toggle(self, change) -> None:
         if change["new"]:
             start = self.project.view.frame
             if start >= len(self.project.video) - 1 and not self.player.loop:
                 start = -1  # at the end: play from the start
             self.play_button.icon = "pause"
+            if self.front is not None:
+                self.front.drawn_frame = None
             self.session.set_playing(True)
             self.player.play(start)
         else:
+            self._user_pause = True
             self.player.pause()
+            self._user_pause = False
             self.play_button.icon = "play"
 
     def _on_ack(self, change) -> None:
         self._ack_seq = int(change["new"])
 
+    def _streaming(self) -> bool:
+        return self.front is not None and self.front.ready
+
     def _lag(self) -> int:
         """Frames sent but not yet acknowledged by a page (0 when no page answers)."""
+        if self._streaming():
+            return self.front.lag
         return 0 if self._ack_seq is None else self._seq - self._ack_seq
 
     def _prepare(self, frame: int) -> None:
@@ -175,11 +209,18 @@ class Timeline:
     def _show_playing(self, frame: int) -> None:
         with self.project.reporting_errors():
             self.project.set_frame(frame)
+        if self._streaming():
+            return  # the front acknowledges every frame itself
         self._seq += 1
         if self._seq % ACK_EVERY == 0:
             self._sent.value = self._seq
 
     def _on_player_stop(self, frame: int) -> None:
+        shown = self.front.drawn_frame if self._streaming() else None
+        if self._user_pause and shown is not None and shown != self.project.view.frame:
+            # the page stopped drawing at the click: stay on the frame it shows
+            with self.project.reporting_errors():
+                self.project.set_frame(shown)
         self.session.set_playing(False)
         if self.play_button.value:
             self.play_button.value = False

@@ -226,13 +226,15 @@ def widget_errors(page) -> list[str]:
 # ---------------------------------------------------------------------- studio test notebook
 STUDIO_SENTINEL = "STUDIO READY"
 #: counts the frames that reach the page: every JPEG frame ipycanvas decodes is drawn
-#: with drawImage(HTMLImageElement); the time of each draw is kept in window.__faunaFrames
+#: with drawImage(HTMLImageElement), every frame the canvas's front streams with
+#: drawImage(ImageBitmap); the time of each draw is kept in window.__faunaFrames
 FRAME_COUNTER_JS = """
 (() => {
   window.__faunaFrames = [];
   const orig = CanvasRenderingContext2D.prototype.drawImage;
   CanvasRenderingContext2D.prototype.drawImage = function (img, ...rest) {
-    if (img instanceof HTMLImageElement && img.naturalWidth >= 320) {
+    if ((img instanceof HTMLImageElement && img.naturalWidth >= 320)
+        || (typeof ImageBitmap !== "undefined" && img instanceof ImageBitmap && img.width >= 320)) {
       window.__faunaFrames.push(performance.now());
     }
     return orig.call(this, img, ...rest);

@@ -13,11 +13,13 @@ The studio tests serve a notebook with the studio alone (the race-horse clip
 and six contours, a probe widget showing the Python side's state, and a long
 spacer below so the page can scroll) in all three front ends at 1400x1000 and
 1000x800 windows, and check the layout (no sideways scrolling, the 3D view
-wholly visible), the wheel (zooms the canvas after a click on it with no
-Python-side error; the page scrolls with the pointer outside) and a drag in add
-mode (moves the point, adds none). The playback test plays and pauses and
-checks frames reach the page and stop. Frame rates are measured by
-``benchmarks/bench_widgets.py --browser``, not asserted here.
+wholly visible), the wheel (the page scrolls with the pointer beside the canvas
+and over it before it is clicked; after a click on it, or with Ctrl held, it
+zooms the canvas with no Python-side error) and a drag in add mode (moves the
+point, adds none). The playback test plays and pauses and checks frames reach
+the page and that at most one (the still picture) is drawn after the pause
+click, the frame shown then being Python's current frame. Frame rates are
+measured by ``benchmarks/bench_widgets.py --browser``, not asserted here.
 
 Screenshots are saved to ``test-artifacts/browser/``.
 """
@@ -221,6 +223,19 @@ def _check_layout_wheel_drag(page, name: str) -> None:
     assert canvas.bounding_box()["y"] < y0 - 50, "the page did not scroll"
     assert probe_state(page)["zoom"] == 1.0
 
+    # wheel with the pointer over the canvas, not clicked since the pointer came in: the
+    # page scrolls, the canvas does not zoom
+    canvas.scroll_into_view_if_needed()
+    box = canvas.bounding_box()
+    y0 = box["y"]
+    page.mouse.move(box["x"] + 0.5 * box["width"], box["y"] + 0.6 * box["height"])
+    page.wait_for_timeout(200)
+    page.mouse.wheel(0, 240)
+    page.wait_for_timeout(800)
+    assert canvas.bounding_box()["y"] < y0 - 50, "the page did not scroll over the canvas"
+    state = probe_state(page)
+    assert state["zoom"] == 1.0 and state["errors"] == [], state
+
     # wheel over the canvas after a click on it (pan mode: the click adds nothing)
     canvas.scroll_into_view_if_needed()
     _button(page, "pan").click()
@@ -235,6 +250,22 @@ def _check_layout_wheel_drag(page, name: str) -> None:
     page.locator(".fauna-toolbar button[title='whole frame (0)']").last.click()
     wait_probe(page, lambda s: s["zoom"] == 1.0)
     _shot(page, f"{name}-wheel")
+
+    # Ctrl + wheel zooms without a click, and the page does not scroll
+    canvas.scroll_into_view_if_needed()
+    box = canvas.bounding_box()
+    page.mouse.move(max(2.0, box["x"] - 12), box["y"] + 0.5 * box["height"])  # leave it
+    page.mouse.move(cx, cy)
+    page.wait_for_timeout(200)
+    y0 = canvas.bounding_box()["y"]
+    page.keyboard.down("Control")
+    page.mouse.wheel(0, -120)
+    page.keyboard.up("Control")
+    state = wait_probe(page, lambda s: s["zoom"] > 1.0)
+    assert state["errors"] == [], state
+    assert abs(canvas.bounding_box()["y"] - y0) < 2, "the page scrolled under Ctrl + wheel"
+    page.locator(".fauna-toolbar button[title='whole frame (0)']").last.click()
+    wait_probe(page, lambda s: s["zoom"] == 1.0)
 
     # add mode: a drag that starts near a point moves it and adds no point
     _button(page, "add").click()
@@ -263,17 +294,25 @@ def _check_playback(page, name: str) -> None:
     t0 = page.evaluate("() => performance.now()")
     play.click()
     wait_probe(page, lambda s: s["frame"] >= f0 + 10, timeout=30)
-    t_pause = page.evaluate("() => performance.now()")
-    play.click()
+    # the click at the time it is taken (a playwright click waits for checks first)
+    t_pause = page.evaluate(
+        "() => { const t = performance.now(); "
+        "[...document.querySelectorAll('.fauna-play')].pop().click(); return t; }")
     page.wait_for_timeout(1500)
     stopped = probe_state(page)["frame"]
     t_settled = page.evaluate("() => performance.now()")
     page.wait_for_timeout(1500)
     drawn = count_frames(page, t0, t_pause)
     assert drawn >= 5, f"only {drawn} frames reached the page"
+    # within one frame: at most the still picture drawn when playback stops
+    after = count_frames(page, t_pause)
+    assert after <= 1, f"{after} frames were drawn after the pause click"
     assert count_frames(page, t_settled) == 0, "frames kept coming after the pause"
     state = probe_state(page)
     assert state["frame"] == stopped and state["errors"] == [], state
+    # the picture stays where the click stopped it: Python's frame is the one drawn last
+    shown = page.locator("canvas.fauna-frame-canvas").last.get_attribute("data-fauna-frame")
+    assert shown is not None and int(shown) == stopped, (shown, stopped)
     _shot(page, f"{name}-paused")
 
 

@@ -1,0 +1,217 @@
+"""The frame canvas's piece in the page: the wheel only when active, frames streamed while playing.
+
+ipycanvas cancels every wheel event over a canvas (so the page cannot scroll
+while the pointer is over it) and draws every frame it is sent, in order, on
+the page's main thread. A :class:`CanvasFront` is a tiny anywidget (an ES
+module that runs in the page, no build step) tied to one canvas element by a
+CSS class. In the page it
+
+* takes each wheel event over that canvas first (capture phase). When the
+  canvas is active (pressed, and the pointer has not left it since) or Ctrl /
+  Cmd is held, it cancels the page's scroll and sends ``{"event": "wheel",
+  "dy", "x", "y"}`` (pointer in canvas pixels) to Python, which zooms;
+  otherwise it keeps the event from ipycanvas, and the page scrolls;
+* draws the frames sent while playing (:meth:`CanvasFront.send_frame`: the
+  JPEG in a binary buffer, the overlay as a short list of drawing items):
+  decoded off the main thread (``createImageBitmap``), drawn in one
+  ``drawImage`` with the overlay on top, a frame older than the one drawn
+  dropped, each acknowledged (``{"event": "ack", "seq", "frame"}``) so the
+  player keeps only a few in flight. Its ``playing`` trait is linked in the
+  page to the play button (``jslink``): a frame that arrives after the pause
+  click is not drawn, so the picture stops at the click;
+* tells Python when a page has loaded it (``{"event": "ready"}``); until then
+  (no page, or a front end without anywidget) the canvas draws through
+  ipycanvas as before.
+
+The canvas element gets ``data-fauna-frame`` (the frame drawn last while
+playing), which tests read.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import anywidget
+import traitlets
+
+__all__ = ["CanvasFront", "FRONT_ESM"]
+
+FRONT_ESM = r"""
+function canvases(cls) {
+  return [...document.getElementsByClassName(cls)].filter((e) => e instanceof HTMLCanvasElement);
+}
+
+// the overlay items of FrameCanvas.overlay_items: points are flat [x0, y0, x1, y1, ...]
+function paint(ctx, items) {
+  for (const it of items || []) {
+    const p = it.points;
+    ctx.lineWidth = it.width || 1;
+    ctx.setLineDash(it.dash || []);
+    ctx.beginPath();
+    if (it.op === "segments") {
+      for (let i = 0; i + 3 < p.length; i += 4) {
+        ctx.moveTo(p[i], p[i + 1]);
+        ctx.lineTo(p[i + 2], p[i + 3]);
+      }
+    } else if (it.op === "lines") {
+      ctx.moveTo(p[0], p[1]);
+      for (let i = 2; i + 1 < p.length; i += 2) ctx.lineTo(p[i], p[i + 1]);
+      if (it.closed) ctx.closePath();
+    } else if (it.op === "circles") {
+      for (let i = 0; i + 1 < p.length; i += 2) {
+        ctx.moveTo(p[i] + it.size, p[i + 1]);
+        ctx.arc(p[i], p[i + 1], it.size, 0, 2 * Math.PI);
+      }
+    } else if (it.op === "squares") {
+      const h = it.size / 2;
+      for (let i = 0; i + 1 < p.length; i += 2) ctx.rect(p[i] - h, p[i + 1] - h, it.size, it.size);
+    }
+    if (it.fill) {
+      ctx.fillStyle = it.color;
+      ctx.fill();
+    } else {
+      ctx.strokeStyle = it.color;
+      ctx.stroke();
+    }
+  }
+  ctx.setLineDash([]);
+}
+
+export default {
+  initialize({ model }) {
+    const cls = model.get("target");
+    const mine = (t) => t instanceof HTMLCanvasElement && t.classList.contains(cls);
+    let active = false;
+    let drawnSeq = -1;
+    const onDown = (e) => { if (mine(e.target)) active = true; };
+    const onOut = (e) => { if (mine(e.target)) active = false; };
+    const onWheel = (e) => {
+      if (!mine(e.target)) return;
+      e.stopImmediatePropagation();  // ipycanvas would cancel it: the page could not scroll
+      if (!(active || e.ctrlKey || e.metaKey)) return;  // the page scrolls
+      e.preventDefault();
+      const c = e.target;
+      const r = c.getBoundingClientRect();
+      model.send({
+        event: "wheel", dx: e.deltaX, dy: e.deltaY,
+        x: ((e.clientX - r.left) * c.width) / r.width,
+        y: ((e.clientY - r.top) * c.height) / r.height,
+      });
+    };
+    const onMsg = async (msg, buffers) => {
+      if (!msg || msg.event !== "frame") return;
+      let drawn = null;
+      if (model.get("playing") && msg.seq > drawnSeq) {
+        try {
+          const bmp = await createImageBitmap(new Blob([buffers[0]], { type: "image/jpeg" }));
+          if (model.get("playing") && msg.seq > drawnSeq) {  // not paused meanwhile, not stale
+            for (const c of canvases(cls)) {
+              const ctx = c.getContext("2d");
+              ctx.drawImage(bmp, 0, 0, c.width, c.height);
+              paint(ctx, msg.items);
+              c.dataset.faunaFrame = String(msg.frame);
+            }
+            drawnSeq = msg.seq;
+            drawn = msg.frame;
+          }
+          bmp.close();
+        } catch (err) {
+          console.warn("fauna_nb: a frame could not be drawn", err);
+        }
+      }
+      model.send({ event: "ack", seq: msg.seq, frame: drawn });
+    };
+    window.addEventListener("wheel", onWheel, { capture: true, passive: false });
+    window.addEventListener("mousedown", onDown, true);
+    window.addEventListener("mouseout", onOut, true);
+    model.on("msg:custom", onMsg);
+    model.send({ event: "ready" });
+    return () => {
+      window.removeEventListener("wheel", onWheel, { capture: true });
+      window.removeEventListener("mousedown", onDown, true);
+      window.removeEventListener("mouseout", onOut, true);
+      model.off("msg:custom", onMsg);
+    };
+  },
+  render({ el }) {
+    el.style.display = "none";
+  },
+};
+"""
+
+
+class CanvasFront(anywidget.AnyWidget):
+    """The page-side helper of one frame canvas (see the module docstring).
+
+    Parameters
+    ----------
+    target : str
+        CSS class of the canvas element it serves (unique per canvas).
+    on_wheel : callable, optional
+        ``on_wheel(dy, x, y)``: a wheel step the page let through (``dy`` in
+        the browser's wheel units, ``< 0`` away from the user; ``x, y`` the
+        pointer in canvas pixels).
+
+    Attributes
+    ----------
+    ready : bool
+        A page has loaded the front (frames can be streamed to it).
+    sent, acked : int
+        Sequence number of the last frame sent and of the last one the page
+        acknowledged (drawn or dropped).
+    drawn_frame : int or None
+        The frame the page drew last while playing.
+    """
+
+    _esm = FRONT_ESM
+    target = traitlets.Unicode("").tag(sync=True)
+    playing = traitlets.Bool(False).tag(sync=True)
+
+    def __init__(self, target: str, *,
+                 on_wheel: Callable[[float, float, float], None] | None = None):
+        if not isinstance(target, str) or not target:
+            raise ValueError(f"target must be a non-empty CSS class name, got {target!r}")
+        super().__init__(target=target)
+        self.on_wheel = on_wheel
+        self.ready = False
+        self.sent = 0
+        self.acked = 0
+        self.drawn_frame: int | None = None
+        self.dropped = 0
+        self._lock = threading.Lock()
+        self.on_msg(self._on_front_msg)
+
+    @property
+    def lag(self) -> int:
+        """Frames sent and not yet acknowledged by the page (0 before a page is ready)."""
+        return max(0, self.sent - self.acked) if self.ready else 0
+
+    def send_frame(self, frame: int, jpeg: bytes, items: list[dict] | None = None) -> int:
+        """Send a frame (JPEG bytes, drawn over the whole canvas) and its overlay items.
+
+        Returns the frame's sequence number.
+        """
+        with self._lock:
+            self.sent += 1
+            seq = self.sent
+        self.send({"event": "frame", "seq": seq, "frame": int(frame), "items": items or []},
+                  buffers=[jpeg])
+        return seq
+
+    def _on_front_msg(self, _widget, content, _buffers) -> None:
+        event = content.get("event") if isinstance(content, dict) else None
+        if event == "ready":
+            with self._lock:
+                self.ready = True
+                self.acked = self.sent  # a new page: nothing of the former one is in flight
+        elif event == "ack":
+            with self._lock:
+                self.acked = max(self.acked, int(content.get("seq", 0)))
+            if content.get("frame") is None:
+                self.dropped += 1
+            else:
+                self.drawn_frame = int(content["frame"])
+        elif event == "wheel" and self.on_wheel is not None:
+            self.on_wheel(float(content.get("dy", 0.0)), float(content.get("x", 0.0)),
+                          float(content.get("y", 0.0)))

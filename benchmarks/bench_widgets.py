@@ -20,6 +20,7 @@ Run: ``python benchmarks/bench_widgets.py [--browser]``
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -120,6 +121,9 @@ def playback_kernel_side(n: int = 60) -> None:
     t_pil = _median_ms(lambda: binary_image(img), 20)
     t_cv = _median_ms(lambda: cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR),
                                            [cv2.IMWRITE_JPEG_QUALITY, 80]), 20)
+    size = {q: len(cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR),
+                                [cv2.IMWRITE_JPEG_QUALITY, q])[1]) for q in (80, 70)}
+    items = json.dumps(studio.canvas.overlay_items(1, json=True))
     t_step = []
     for f in frames:
         t0 = time.perf_counter()
@@ -149,6 +153,8 @@ def playback_kernel_side(n: int = 60) -> None:
              f"{1e3 / (enc + show):.0f}"],
             ["JPEG 960x540 by PIL (ipycanvas put_image_data)", f"{t_pil:.1f} ms", ""],
             ["JPEG 960x540 by OpenCV (the studio)", f"{t_cv:.1f} ms", ""],
+            [f"message: JPEG q80 (stills) {size[80] / 1e3:.0f} kB, q70 (playing) "
+             f"{size[70] / 1e3:.0f} kB, overlay items {len(items) / 1e3:.1f} kB", "", ""],
         ],
     )
 
@@ -187,24 +193,33 @@ def playback_in_browser(kinds=("lab", "voila"), size=(1400, 1000)) -> None:
             bh.open_and_run(page, server, "studio.ipynb")
             page.locator(".fauna-studio").last.scroll_into_view_if_needed()
             page.wait_for_timeout(2000)
-            for label, play, pause in (
+            toggle = page.locator(".fauna-stream-toggle input").last
+            loads = [os.getloadavg()[0]]
+            for label, play, pause, stream in (
                 ("Play widget stepping the slider (baseline)",
                  ".fauna-legacy-play button:nth-child(1)",
-                 ".fauna-legacy-play button:nth-child(2)"),
-                ("studio player", ".fauna-play", None),
+                 ".fauna-legacy-play button:nth-child(2)", False),
+                ("studio player, frames drawn by ipycanvas (former, baseline)", ".fauna-play",
+                 None, False),
+                ("studio player, frames streamed through its front", ".fauna-play", None, True),
             ):
+                if toggle.is_checked() != stream:
+                    toggle.click()
                 bh.wait_probe(page, lambda s: True)
                 page.wait_for_timeout(1500)
                 r = bh.measure_playback(page, play, pause)
                 rows.append([kind, label, f"{r['fps']:.1f}", str(r["frames"]),
                              str(r["after_pause"])])
+                loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(1000)
+            rows[-1].append(f"{min(loads):.1f}-{max(loads):.1f}")
     load = os.getloadavg()[0]
     print_table(
         f"Playback in the browser (headless Chromium {size[0]}x{size[1]}, 24 fps clip, "
         f"counted on the page; load average {load:.1f} on {os.cpu_count()} cores)",
-        ["front end", "player", "frames/s", "frames in 4 s", "frames after pause"],
-        rows,
+        ["front end", "player", "frames/s", "frames in 4 s", "frames after pause",
+         "load (this front end)"],
+        [r + [""] * (6 - len(r)) for r in rows],
     )
 
 

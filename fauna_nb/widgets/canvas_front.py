@@ -162,6 +162,9 @@ class CanvasFront(anywidget.AnyWidget):
         acknowledged (drawn or dropped).
     drawn_frame : int or None
         The frame the page drew last while playing.
+    stream : bool
+        Stream frames to the page while playing (True); False draws them
+        through ipycanvas as before (for comparison).
     """
 
     _esm = FRONT_ESM
@@ -179,8 +182,14 @@ class CanvasFront(anywidget.AnyWidget):
         self.acked = 0
         self.drawn_frame: int | None = None
         self.dropped = 0
+        self.stream = True
         self._lock = threading.Lock()
         self.on_msg(self._on_front_msg)
+
+    @property
+    def streaming(self) -> bool:
+        """Frames go through the front: a page has loaded it and ``stream`` is on."""
+        return self.ready and self.stream
 
     @property
     def lag(self) -> int:

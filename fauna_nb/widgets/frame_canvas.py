@@ -165,7 +165,7 @@ class FrameCanvas:
         picture for the browser.
         """
         playing = self.session.playing
-        if playing and self.front.ready:  # the page draws the frame and its overlay itself
+        if playing and self.front.streaming:  # the page draws the frame and its overlay itself
             f = self.project.view.frame
             self.front.send_frame(f, self.encode_play_frame(f), self.overlay_items(f, json=True))
             self.redraw_count += 1

@@ -192,7 +192,7 @@ class Timeline:
         self._ack_seq = int(change["new"])
 
     def _streaming(self) -> bool:
-        return self.front is not None and self.front.ready
+        return self.front is not None and self.front.streaming
 
     def _lag(self) -> int:
         """Frames sent but not yet acknowledged by a page (0 when no page answers)."""

@@ -282,7 +282,11 @@ _LEGACY_PLAY = (
     "legacy = W.Play(min=0, max=len(project.video) - 1, interval=41)\n"
     "legacy.add_class('fauna-legacy-play')\n"
     "W.jslink((legacy, 'value'), (studio.timeline.slider, 'value'))\n"
-    "legacy"
+    "# off: the studio player draws through ipycanvas (the former path) instead of its front\n"
+    "stream = W.Checkbox(value=True, description='stream through the front')\n"
+    "stream.add_class('fauna-stream-toggle')\n"
+    "stream.observe(lambda c: setattr(studio.canvas.front, 'stream', c['new']), names='value')\n"
+    "W.HBox([legacy, stream])"
 )
 
 

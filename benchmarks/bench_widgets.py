@@ -15,7 +15,8 @@ headless Chromium in JupyterLab and Voila, for the player and for a Play
 widget stepping the slider (the former studio's player, baseline), plus the
 frames drawn after the pause click.
 
-Run: ``python benchmarks/bench_widgets.py [--browser]``
+Run: ``python benchmarks/bench_widgets.py [--browser | --browser-only] [--trace]``
+(``--trace``: also the page's main-thread time per streamed frame).
 """
 
 from __future__ import annotations
@@ -140,8 +141,16 @@ def playback_kernel_side(n: int = 60) -> None:
         project.set_frame(f)
         t_show.append(time.perf_counter() - t1)
         t_enc.append(t1 - t0)
+    front = studio.canvas.front
+    front.ready = True  # as if a page had loaded it: frames go to the front (no page listens)
+    t_stream = []
+    for f in frames:
+        t1 = time.perf_counter()
+        project.set_frame(f)
+        t_stream.append(time.perf_counter() - t1)
+    front.ready = False
     studio.session.playing = False
-    step, enc, show = (np.median(t) * 1e3 for t in (t_step, t_enc, t_show))
+    step, enc, show, stream = (np.median(t) * 1e3 for t in (t_step, t_enc, t_show, t_stream))
     print_table(
         f"Playback, kernel side: 960x540 race horse, 6 contours, median of {n} frames",
         ["path", "per frame", "max frames/s (kernel)"],
@@ -151,6 +160,8 @@ def playback_kernel_side(n: int = 60) -> None:
             ["playing: encode ahead (JPEG, OpenCV)", f"{enc:.1f} ms", ""],
             ["playing: show (one layer, others wait)", f"{show:.1f} ms",
              f"{1e3 / (enc + show):.0f}"],
+            ["playing, streamed: show (JPEG + overlay items to the front)", f"{stream:.1f} ms",
+             f"{1e3 / (enc + stream):.0f}"],
             ["JPEG 960x540 by PIL (ipycanvas put_image_data)", f"{t_pil:.1f} ms", ""],
             ["JPEG 960x540 by OpenCV (the studio)", f"{t_cv:.1f} ms", ""],
             [f"message: JPEG q80 (stills) {size[80] / 1e3:.0f} kB, q70 (playing) "
@@ -207,25 +218,53 @@ def playback_in_browser(kinds=("lab", "voila"), size=(1400, 1000)) -> None:
                     toggle.click()
                 bh.wait_probe(page, lambda s: True)
                 page.wait_for_timeout(1500)
-                r = bh.measure_playback(page, play, pause)
+                r = bh.measure_playback(page, play, pause, server=server)
+                cpu = r["cpu_ms"]
                 rows.append([kind, label, f"{r['fps']:.1f}", str(r["frames"]),
-                             str(r["after_pause"])])
+                             str(r["after_pause"]),
+                             f"{cpu['browser']:.0f} / {cpu['server']:.0f} / {cpu['kernel']:.0f}"])
                 loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(1000)
             rows[-1].append(f"{min(loads):.1f}-{max(loads):.1f}")
+            if "--trace" in sys.argv:  # where the page's main thread spends a played frame
+                _trace(page, kind)
     load = os.getloadavg()[0]
     print_table(
         f"Playback in the browser (headless Chromium {size[0]}x{size[1]}, 24 fps clip, "
         f"counted on the page; load average {load:.1f} on {os.cpu_count()} cores)",
         ["front end", "player", "frames/s", "frames in 4 s", "frames after pause",
-         "load (this front end)"],
-        [r + [""] * (6 - len(r)) for r in rows],
+         "CPU ms per frame: browser / server / kernel", "load (this front end)"],
+        [r + [""] * (7 - len(r)) for r in rows],
     )
 
 
+def _trace(page, kind: str) -> None:
+    """Main-thread milliseconds per streamed frame in the page (Chrome's performance metrics)."""
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Performance.enable")
+
+    def metrics():
+        return {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
+
+    click = "() => [...document.querySelectorAll('.fauna-play')].pop().click()"
+    page.evaluate(click)
+    page.wait_for_timeout(1000)
+    a, t0 = metrics(), page.evaluate("() => performance.now()")
+    page.wait_for_timeout(3000)
+    b, t1 = metrics(), page.evaluate("() => performance.now()")
+    page.evaluate(click)
+    n = max(1, page.evaluate(
+        "([a, b]) => window.__faunaFrames.filter(t => t >= a && t < b).length", [t0, t1]))
+    keys = ("TaskDuration", "ScriptDuration", "LayoutDuration", "RecalcStyleDuration")
+    print(f"{kind}: page main thread per streamed frame ({n} frames): " + ", ".join(
+        f"{k.replace('Duration', '')} {1e3 * (b[k] - a[k]) / n:.1f} ms" for k in keys))
+    page.wait_for_timeout(1500)
+
+
 if __name__ == "__main__":
-    main()
-    with single_threaded_blas():
-        playback_kernel_side()
-    if "--browser" in sys.argv:
+    if "--browser-only" not in sys.argv:
+        main()
+        with single_threaded_blas():
+            playback_kernel_side()
+    if "--browser" in sys.argv or "--browser-only" in sys.argv:
         playback_in_browser()

@@ -196,6 +196,7 @@ def chromium_page(width: int = 1400, height: int = 1000, init_script: str | None
         messages: list[str] = []
         page.on("console", lambda m: messages.append(f"{m.type}: {m.text}"))
         page.console_messages = messages  # type: ignore[attr-defined]
+        page.user_dir = user_dir  # type: ignore[attr-defined] - finds its processes
         try:
             yield page
         finally:
@@ -403,19 +404,56 @@ def count_frames(page, since: float, until: float | None = None) -> int:
     )
 
 
+def process_groups(page, server=None) -> dict:
+    """The processes of the page's Chromium and of the server (with its kernels), as
+    ``{"browser": [psutil.Process], "server": [...], "kernel": [...]}``."""
+    import psutil
+
+    groups = {"browser": [], "server": [], "kernel": []}
+    for proc in psutil.process_iter(["cmdline"]):
+        cmd = " ".join(proc.info["cmdline"] or [])
+        if getattr(page, "user_dir", "//") in cmd:
+            groups["browser"] = [proc, *proc.children(recursive=True)]
+            break
+    if server is not None:
+        top = psutil.Process(server.process.pid)
+        groups["server"] = [top]
+        groups["kernel"] = top.children(recursive=True)
+    return groups
+
+
+def cpu_seconds(procs) -> float:
+    """User + system CPU seconds used so far by the processes (gone ones count 0)."""
+    import psutil
+
+    total = 0.0
+    for p in procs:
+        try:
+            t = p.cpu_times()
+        except psutil.Error:
+            continue
+        total += t.user + t.system
+    return total
+
+
 def measure_playback(page, play_selector: str, pause_selector: str | None = None,
-                     warmup_s: float = 1.0, window_s: float = 4.0) -> dict:
+                     warmup_s: float = 1.0, window_s: float = 4.0, server=None) -> dict:
     """Click play, count the frames drawn over ``window_s`` after ``warmup_s``, click pause
     and count the frames drawn after the click.
 
-    Returns ``{"fps", "frames", "after_pause"}`` (counted in the browser).
+    Returns ``{"fps", "frames", "after_pause", "cpu_ms"}`` (frames counted in the browser;
+    ``cpu_ms``: CPU milliseconds per frame drawn over the window, per process group of
+    :func:`process_groups`, which does not depend on the machine's load as wall time does).
     """
     page.locator(play_selector).last.scroll_into_view_if_needed()
     page.evaluate("(sel) => [...document.querySelectorAll(sel)].pop().click()", play_selector)
     page.wait_for_timeout(int(warmup_s * 1000))
+    groups = process_groups(page, server)
+    cpu0 = {k: cpu_seconds(v) for k, v in groups.items()}
     t0 = page.evaluate("() => performance.now()")
     page.wait_for_timeout(int(window_s * 1000))
     t1 = page.evaluate("() => performance.now()")
+    cpu1 = {k: cpu_seconds(v) for k, v in groups.items()}
     n = count_frames(page, t0, t1)
     sel = pause_selector or play_selector
     t_pause = page.evaluate(
@@ -423,4 +461,5 @@ def measure_playback(page, play_selector: str, pause_selector: str | None = None
         "[...document.querySelectorAll(sel)].pop().click(); return t; }", sel)
     page.wait_for_timeout(1500)
     after = count_frames(page, t_pause)
-    return {"fps": 1000.0 * n / (t1 - t0), "frames": n, "after_pause": after}
+    cpu_ms = {k: 1e3 * (cpu1[k] - cpu0[k]) / max(n, 1) for k in groups}
+    return {"fps": 1000.0 * n / (t1 - t0), "frames": n, "after_pause": after, "cpu_ms": cpu_ms}

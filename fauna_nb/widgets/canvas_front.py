@@ -14,11 +14,15 @@ CSS class. In the page it
 * draws the frames sent while playing (:meth:`CanvasFront.send_frame`: the
   JPEG in a binary buffer, the overlay as a short list of drawing items):
   decoded off the main thread (``createImageBitmap``), drawn in one
-  ``drawImage`` with the overlay on top, a frame older than the one drawn
-  dropped, each acknowledged (``{"event": "ack", "seq", "frame"}``) so the
-  player keeps only a few in flight. Its ``playing`` trait is linked in the
-  page to the play button (``jslink``): a frame that arrives after the pause
-  click is not drawn, so the picture stops at the click;
+  ``drawImage`` with the overlay on top; a frame that arrives while another
+  is decoded waits, and is replaced (dropped) by a newer one. Every
+  ``ack_every``-th frame asks for an acknowledgement (``{"event": "ack",
+  "seq", "frame"}``; each message to the kernel costs JupyterLab a kernel
+  status update), so the player keeps only a few frames in flight. Its
+  ``playing`` trait is linked in the page to the play button (``jslink``): a
+  frame that arrives after the pause click is not drawn, so the picture stops
+  at the click, and the page tells Python the frame it shows (``{"event":
+  "stopped", "frame"}``) before Python hears of the click;
 * tells Python when a page has loaded it (``{"event": "ready"}``); until then
   (no page, or a front end without anywidget) the canvas draws through
   ipycanvas as before.
@@ -35,7 +39,10 @@ from collections.abc import Callable
 import anywidget
 import traitlets
 
-__all__ = ["CanvasFront", "FRONT_ESM"]
+__all__ = ["ACK_EVERY", "CanvasFront", "FRONT_ESM"]
+
+#: the page acknowledges every ACK_EVERY-th streamed frame
+ACK_EVERY = 6
 
 FRONT_ESM = r"""
 function canvases(cls) {
@@ -83,7 +90,9 @@ export default {
     const cls = model.get("target");
     const mine = (t) => t instanceof HTMLCanvasElement && t.classList.contains(cls);
     let active = false;
-    let drawnSeq = -1;
+    let drawnFrame = null;
+    let pending = null;  // the newest frame not drawn yet (an older one is dropped)
+    let busy = false;
     const onDown = (e) => { if (mine(e.target)) active = true; };
     const onOut = (e) => { if (mine(e.target)) active = false; };
     const onWheel = (e) => {
@@ -99,29 +108,46 @@ export default {
         y: ((e.clientY - r.top) * c.height) / r.height,
       });
     };
-    const onMsg = async (msg, buffers) => {
-      if (!msg || msg.event !== "frame") return;
-      let drawn = null;
-      if (model.get("playing") && msg.seq > drawnSeq) {
+    const pump = async () => {
+      busy = true;
+      while (pending) {
+        const { msg, buffer } = pending;
+        pending = null;
+        if (!model.get("playing")) continue;
         try {
-          const bmp = await createImageBitmap(new Blob([buffers[0]], { type: "image/jpeg" }));
-          if (model.get("playing") && msg.seq > drawnSeq) {  // not paused meanwhile, not stale
+          const bmp = await createImageBitmap(new Blob([buffer], { type: "image/jpeg" }));
+          if (model.get("playing")) {  // not paused while it was decoded
             for (const c of canvases(cls)) {
               const ctx = c.getContext("2d");
               ctx.drawImage(bmp, 0, 0, c.width, c.height);
               paint(ctx, msg.items);
               c.dataset.faunaFrame = String(msg.frame);
             }
-            drawnSeq = msg.seq;
-            drawn = msg.frame;
+            drawnFrame = msg.frame;
           }
           bmp.close();
         } catch (err) {
           console.warn("fauna_nb: a frame could not be drawn", err);
         }
       }
-      model.send({ event: "ack", seq: msg.seq, frame: drawn });
+      busy = false;
     };
+    const onMsg = (msg, buffers) => {
+      if (!msg || msg.event !== "frame") return;
+      // a message to the kernel costs Lab a status update: only every few frames
+      if (msg.ack) model.send({ event: "ack", seq: msg.seq, frame: drawnFrame });
+      if (!model.get("playing")) return;
+      if (pending) model.dropped = (model.dropped || 0) + 1;
+      pending = { msg, buffer: buffers[0] };
+      if (!busy) pump();
+    };
+    // the pause click (linked in the page): Python hears which frame the page shows
+    // before it hears of the click itself
+    const onPlaying = () => {
+      if (!model.get("playing")) model.send({ event: "stopped", frame: drawnFrame });
+      else drawnFrame = null;
+    };
+    model.on("change:playing", onPlaying);
     window.addEventListener("wheel", onWheel, { capture: true, passive: false });
     window.addEventListener("mousedown", onDown, true);
     window.addEventListener("mouseout", onOut, true);
@@ -132,6 +158,7 @@ export default {
       window.removeEventListener("mousedown", onDown, true);
       window.removeEventListener("mouseout", onOut, true);
       model.off("msg:custom", onMsg);
+      model.off("change:playing", onPlaying);
     };
   },
   render({ el }) {
@@ -159,9 +186,12 @@ class CanvasFront(anywidget.AnyWidget):
         A page has loaded the front (frames can be streamed to it).
     sent, acked : int
         Sequence number of the last frame sent and of the last one the page
-        acknowledged (drawn or dropped).
+        acknowledged (received, drawn or dropped).
     drawn_frame : int or None
-        The frame the page drew last while playing.
+        The frame the page showed when its ``playing`` went off (the pause
+        click); None before that.
+    ack_every : int
+        Every ``ack_every``-th frame asks for an acknowledgement.
     stream : bool
         Stream frames to the page while playing (True); False draws them
         through ipycanvas as before (for comparison).
@@ -181,8 +211,8 @@ class CanvasFront(anywidget.AnyWidget):
         self.sent = 0
         self.acked = 0
         self.drawn_frame: int | None = None
-        self.dropped = 0
         self.stream = True
+        self.ack_every = ACK_EVERY
         self._lock = threading.Lock()
         self.on_msg(self._on_front_msg)
 
@@ -199,13 +229,14 @@ class CanvasFront(anywidget.AnyWidget):
     def send_frame(self, frame: int, jpeg: bytes, items: list[dict] | None = None) -> int:
         """Send a frame (JPEG bytes, drawn over the whole canvas) and its overlay items.
 
+        Every ``ack_every``-th frame asks the page for an acknowledgement.
         Returns the frame's sequence number.
         """
         with self._lock:
             self.sent += 1
             seq = self.sent
-        self.send({"event": "frame", "seq": seq, "frame": int(frame), "items": items or []},
-                  buffers=[jpeg])
+        self.send({"event": "frame", "seq": seq, "frame": int(frame), "items": items or [],
+                   "ack": seq % self.ack_every == 0}, buffers=[jpeg])
         return seq
 
     def _on_front_msg(self, _widget, content, _buffers) -> None:
@@ -217,10 +248,9 @@ class CanvasFront(anywidget.AnyWidget):
         elif event == "ack":
             with self._lock:
                 self.acked = max(self.acked, int(content.get("seq", 0)))
-            if content.get("frame") is None:
-                self.dropped += 1
-            else:
-                self.drawn_frame = int(content["frame"])
+        elif event == "stopped":
+            frame = content.get("frame")
+            self.drawn_frame = None if frame is None else int(frame)
         elif event == "wheel" and self.on_wheel is not None:
             self.on_wheel(float(content.get("dy", 0.0)), float(content.get("x", 0.0)),
                           float(content.get("y", 0.0)))

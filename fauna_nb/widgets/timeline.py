@@ -30,6 +30,9 @@ PLAY_REFRESH_S = 0.5
 #: MAX_IN_FLIGHT frames are unacknowledged
 ACK_EVERY = 2
 MAX_IN_FLIGHT = 3
+#: frames in flight while streaming through the canvas's front (which asks for an
+#: acknowledgement every canvas_front.ACK_EVERY-th frame and drops late frames itself)
+STREAM_MAX_IN_FLIGHT = 12
 
 __all__ = ["Timeline", "marks_svg"]
 
@@ -180,6 +183,8 @@ class Timeline:
             self.play_button.icon = "pause"
             if self.front is not None:
                 self.front.drawn_frame = None
+            self.player.max_in_flight = (
+                STREAM_MAX_IN_FLIGHT if self._streaming() else MAX_IN_FLIGHT)
             self.session.set_playing(True)
             self.player.play(start)
         else:

@@ -16,21 +16,30 @@ from fauna_nb.widgets.canvas_front import CanvasFront  # noqa: E402
 
 
 class FakePage:
-    """Stands in for the page: records what the front sends, acknowledges it at once,
-    draws it while ``drawing`` (else drops it, as after a pause click)."""
+    """Stands in for the page: records what the front sends, acknowledges it at once when
+    asked, draws it until :meth:`click_pause`."""
 
     def __init__(self, front):
         self.front = front
         self.sent = []
+        self.drawn = None
         self.drawing = True
         front.send = self.receive
         front._on_front_msg(front, {"event": "ready"}, [])
 
     def receive(self, content, buffers=None):
         self.sent.append((content, buffers))
-        frame = content["frame"] if self.drawing else None
-        self.front._on_front_msg(self.front, {"event": "ack", "seq": content["seq"],
-                                              "frame": frame}, [])
+        if content.get("ack"):
+            self.front._on_front_msg(self.front, {"event": "ack", "seq": content["seq"],
+                                                  "frame": self.drawn}, [])
+        if self.drawing:
+            self.drawn = content["frame"]
+
+    def click_pause(self):
+        """The page's playing goes off (linked to the button): it stops drawing and says
+        which frame it shows."""
+        self.drawing = False
+        self.front._on_front_msg(self.front, {"event": "stopped", "frame": self.drawn}, [])
 
 
 def _wait(pred, timeout=20.0):
@@ -56,18 +65,20 @@ def test_front_counts_frames_in_flight_and_remembers_the_drawn_one():
     front = CanvasFront("fauna-fc-test")
     sent = []
     front.send = lambda content, buffers=None: sent.append((content, buffers))
+    front.ack_every = 2
     front.send_frame(3, b"\xff\xd8a")
     assert front.lag == 0 and not front.streaming  # no page yet
     front._on_front_msg(front, {"event": "ready"}, [])
     s1 = front.send_frame(4, b"\xff\xd8b", [{"op": "lines"}])
     s2 = front.send_frame(5, b"\xff\xd8c")
     assert front.lag == 2 and s2 == s1 + 1
-    assert sent[-1][0] == {"event": "frame", "seq": s2, "frame": 5, "items": []}
+    assert [c["ack"] for c, _ in sent] == [False, True, False]  # every 2nd frame
+    assert sent[-1][0] == {"event": "frame", "seq": s2, "frame": 5, "items": [], "ack": False}
     assert sent[-1][1] == [b"\xff\xd8c"]
     front._on_front_msg(front, {"event": "ack", "seq": s1, "frame": 4}, [])
-    assert front.lag == 1 and front.drawn_frame == 4
-    front._on_front_msg(front, {"event": "ack", "seq": s2, "frame": None}, [])
-    assert front.lag == 0 and front.dropped == 1 and front.drawn_frame == 4
+    assert front.lag == 1 and front.drawn_frame is None
+    front._on_front_msg(front, {"event": "stopped", "frame": 4}, [])
+    assert front.drawn_frame == 4
     front.send_frame(6, b"\xff\xd8d")
     front._on_front_msg(front, {"event": "ready"}, [])  # a reloaded page: nothing in flight
     assert front.lag == 0
@@ -110,8 +121,8 @@ def test_playing_streams_frames_and_a_pause_stays_on_the_frame_the_page_shows(st
     p = studio.project
     tl.play_button.value = True
     assert _wait(lambda: len(page.sent) >= 8)
-    page.drawing = False  # the pause click: the page draws nothing from here on
-    last_drawn = studio.canvas.front.drawn_frame
+    page.click_pause()  # the page draws nothing from here on
+    last_drawn = page.drawn
     assert _wait(lambda: len(page.sent) >= 11)  # the kernel has not heard of the click yet
     tl.play_button.value = False
     assert not tl.player.playing and not studio.session.playing

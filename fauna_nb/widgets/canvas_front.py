@@ -14,8 +14,10 @@ CSS class. In the page it
 * draws the frames sent while playing (:meth:`CanvasFront.send_frame`: the
   JPEG in a binary buffer, the overlay as a short list of drawing items):
   decoded off the main thread (``createImageBitmap``), drawn in one
-  ``drawImage`` with the overlay on top; a frame that arrives while another
-  is decoded waits, and is replaced (dropped) by a newer one. Every
+  ``drawImage`` with the overlay on top; up to three are decoded at a time,
+  a frame that arrives while three are decoded waits and is replaced
+  (dropped) by a newer one, and a frame decoded after a newer one was drawn
+  is dropped. Every
   ``ack_every``-th frame asks for an acknowledgement (``{"event": "ack",
   "seq", "frame"}``; each message to the kernel costs JupyterLab a kernel
   status update), so the player keeps only a few frames in flight. Its
@@ -45,6 +47,8 @@ __all__ = ["ACK_EVERY", "CanvasFront", "FRONT_ESM"]
 ACK_EVERY = 6
 
 FRONT_ESM = r"""
+const MAX_DECODING = 3;  // frames decoded at the same time (the decoder runs off the main thread)
+
 function canvases(cls) {
   return [...document.getElementsByClassName(cls)].filter((e) => e instanceof HTMLCanvasElement);
 }
@@ -91,8 +95,9 @@ export default {
     const mine = (t) => t instanceof HTMLCanvasElement && t.classList.contains(cls);
     let active = false;
     let drawnFrame = null;
-    let pending = null;  // the newest frame not drawn yet (an older one is dropped)
-    let busy = false;
+    let drawnSeq = -1;
+    let pending = null;  // the newest frame waiting for a decoder (an older one is dropped)
+    let decoding = 0;
     const onDown = (e) => { if (mine(e.target)) active = true; };
     const onOut = (e) => { if (mine(e.target)) active = false; };
     const onWheel = (e) => {
@@ -108,38 +113,40 @@ export default {
         y: ((e.clientY - r.top) * c.height) / r.height,
       });
     };
-    const pump = async () => {
-      busy = true;
-      while (pending) {
-        const { msg, buffer } = pending;
-        pending = null;
-        if (!model.get("playing")) continue;
-        try {
-          const bmp = await createImageBitmap(new Blob([buffer], { type: "image/jpeg" }));
-          if (model.get("playing")) {  // not paused while it was decoded
-            for (const c of canvases(cls)) {
-              const ctx = c.getContext("2d");
-              ctx.drawImage(bmp, 0, 0, c.width, c.height);
-              paint(ctx, msg.items);
-              c.dataset.faunaFrame = String(msg.frame);
-            }
-            drawnFrame = msg.frame;
+    const decode = async ({ msg, buffer }) => {
+      decoding += 1;
+      try {
+        const bmp = await createImageBitmap(new Blob([buffer], { type: "image/jpeg" }));
+        // not paused while it was decoded, and no newer frame drawn meanwhile
+        if (model.get("playing") && msg.seq > drawnSeq) {
+          for (const c of canvases(cls)) {
+            const ctx = c.getContext("2d");
+            ctx.drawImage(bmp, 0, 0, c.width, c.height);
+            paint(ctx, msg.items);
+            c.dataset.faunaFrame = String(msg.frame);
           }
-          bmp.close();
-        } catch (err) {
-          console.warn("fauna_nb: a frame could not be drawn", err);
+          drawnSeq = msg.seq;
+          drawnFrame = msg.frame;
         }
+        bmp.close();
+      } catch (err) {
+        console.warn("fauna_nb: a frame could not be drawn", err);
       }
-      busy = false;
+      decoding -= 1;
+      if (pending && decoding < MAX_DECODING) {
+        const next = pending;
+        pending = null;
+        if (model.get("playing")) decode(next);
+      }
     };
     const onMsg = (msg, buffers) => {
       if (!msg || msg.event !== "frame") return;
       // a message to the kernel costs Lab a status update: only every few frames
       if (msg.ack) model.send({ event: "ack", seq: msg.seq, frame: drawnFrame });
       if (!model.get("playing")) return;
-      if (pending) model.dropped = (model.dropped || 0) + 1;
-      pending = { msg, buffer: buffers[0] };
-      if (!busy) pump();
+      const job = { msg, buffer: buffers[0] };
+      if (decoding < MAX_DECODING) decode(job);
+      else pending = job;  // replaces (drops) an older one that waited
     };
     // the pause click (linked in the page): Python hears which frame the page shows
     // before it hears of the click itself

@@ -15,7 +15,7 @@ headless Chromium in JupyterLab and Voila, for the player and for a Play
 widget stepping the slider (the former studio's player, baseline), plus the
 frames drawn after the pause click.
 
-Run: ``python benchmarks/bench_widgets.py [--browser | --browser-only] [--trace]``
+Run: ``python benchmarks/bench_widgets.py [--browser | --browser-only] [--lab] [--voila] [--trace]``
 (``--trace``: also the page's main-thread time per streamed frame).
 """
 
@@ -267,4 +267,5 @@ if __name__ == "__main__":
         with single_threaded_blas():
             playback_kernel_side()
     if "--browser" in sys.argv or "--browser-only" in sys.argv:
-        playback_in_browser()
+        kinds = [k for k in ("lab", "voila") if f"--{k}" in sys.argv] or ["lab", "voila"]
+        playback_in_browser(kinds)

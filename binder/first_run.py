@@ -11,6 +11,9 @@ with nbclient in a new kernel and times it:
 * ``cold``: the same environment with fauna_nb's numba caches deleted (the
   former Binder, which compiled at run time) -- the baseline, same run.
 
+Each run also gives the kernel's CPU seconds (about the wall time on an idle machine, which
+a shared machine's wall time is not) and the slowest cells.
+
 Run: ``python binder/first_run.py [--keep DIR | --reuse DIR]`` (takes several minutes: it
 installs ~115 packages, from pip's cache when it has them).
 """
@@ -35,17 +38,23 @@ from nbclient import NotebookClient
 nb = nbformat.read(sys.argv[1], as_version=4)
 client = NotebookClient(nb, timeout=900, kernel_name="python3",
                         resources={"metadata": {"path": sys.argv[2]}})
+import psutil
+def kernel_cpu():  # user + system CPU seconds of the kernel process (load-independent)
+    t = psutil.Process(client.km.provisioner.process.pid).cpu_times()
+    return t.user + t.system
 t0 = time.perf_counter()
 with client.setup_kernel():
     t1 = time.perf_counter()
+    c1 = kernel_cpu()
     cells = []
     for i, cell in enumerate(nb.cells):
         tc = time.perf_counter()
         client.execute_cell(cell, i)
         cells.append((time.perf_counter() - tc, i))
     t2 = time.perf_counter()
+    c2 = kernel_cpu()
 print("slowest cells:", ", ".join(f"{i}: {t:.1f} s" for t, i in sorted(cells)[::-1][:5]))
-print(f"{t1 - t0:.2f} {t2 - t1:.2f}")
+print(f"{t1 - t0:.2f} {t2 - t1:.2f} {c2 - c1:.2f}")
 """
 
 
@@ -54,7 +63,7 @@ def run(cmd, **kw):
     return subprocess.run(cmd, check=True, **kw)
 
 
-def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float]:
+def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float, float]:
     out = subprocess.run(
         [str(py), "-c", TIMER, str(repo / "notebooks" / "01_quickstart.ipynb"),
          str(repo / "notebooks")],
@@ -62,8 +71,8 @@ def time_notebook(py: Path, repo: Path, env: dict) -> tuple[float, float]:
     )
     lines = out.stdout.strip().splitlines()
     print(lines[-2], flush=True)
-    start, execute = (float(v) for v in lines[-1].split())
-    return start, execute
+    start, execute, cpu = (float(v) for v in lines[-1].split())
+    return start, execute, cpu
 
 
 def main() -> None:
@@ -113,12 +122,15 @@ def main() -> None:
     print()
     print(f"Binder-like build: requirements {t_req:.0f} s, postBuild {t_post:.0f} s "
           f"(fauna_nb installed in {site})")
-    print(f"{'quickstart Run All':44s} {'kernel start':>12s} {'Run All':>9s}")
-    print(f"{'warm: first run after postBuild':44s} {warm[0]:11.1f}s {warm[1]:8.1f}s")
-    print(f"{'warm: second run':44s} {warm2[0]:11.1f}s {warm2[1]:8.1f}s")
-    print(f"{'cold baseline: numba caches deleted':44s} {cold[0]:11.1f}s {cold[1]:8.1f}s"
-          f"   ({removed} cache files deleted)")
-    print(f"target: first Run All <= 10 s -> {'met' if warm[1] <= 10 else 'NOT met'}")
+    print(f"{'quickstart Run All':44s} {'kernel start':>12s} {'Run All':>9s} "
+          f"{'kernel CPU':>11s}")
+    print(f"{'warm: first run after postBuild':44s} {warm[0]:11.1f}s {warm[1]:8.1f}s "
+          f"{warm[2]:10.1f}s")
+    print(f"{'warm: second run':44s} {warm2[0]:11.1f}s {warm2[1]:8.1f}s {warm2[2]:10.1f}s")
+    print(f"{'cold baseline: numba caches deleted':44s} {cold[0]:11.1f}s {cold[1]:8.1f}s "
+          f"{cold[2]:10.1f}s   ({removed} cache files deleted)")
+    print(f"target: first Run All <= 10 s -> {'met' if warm[1] <= 10 else 'NOT met'} "
+          "(kernel CPU seconds: the wall time on an idle machine, roughly)")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if not (args.keep or args.reuse):
         shutil.rmtree(root, ignore_errors=True)

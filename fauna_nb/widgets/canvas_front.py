@@ -205,6 +205,8 @@ class CanvasFront(anywidget.AnyWidget):
     """
 
     _esm = FRONT_ESM
+    #: the canvas on its own compositing layer: a new frame does not repaint the page around it
+    _css = ".fauna-frame-canvas { will-change: transform; }"
     target = traitlets.Unicode("").tag(sync=True)
     playing = traitlets.Bool(False).tag(sync=True)
 

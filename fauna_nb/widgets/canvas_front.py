@@ -107,8 +107,9 @@ export default {
       e.preventDefault();
       const c = e.target;
       const r = c.getBoundingClientRect();
+      const unit = e.deltaMode === 1 ? 40 : e.deltaMode === 2 ? 800 : 1;  // lines, pages: px
       model.send({
-        event: "wheel", dx: e.deltaX, dy: e.deltaY,
+        event: "wheel", dx: e.deltaX * unit, dy: e.deltaY * unit,
         x: ((e.clientX - r.left) * c.width) / r.width,
         y: ((e.clientY - r.top) * c.height) / r.height,
       });
@@ -184,8 +185,8 @@ class CanvasFront(anywidget.AnyWidget):
         CSS class of the canvas element it serves (unique per canvas).
     on_wheel : callable, optional
         ``on_wheel(dy, x, y)``: a wheel step the page let through (``dy`` in
-        the browser's wheel units, ``< 0`` away from the user; ``x, y`` the
-        pointer in canvas pixels).
+        pixels, ~100 per notch of a mouse wheel, ``< 0`` away from the user;
+        ``x, y`` the pointer in canvas pixels).
 
     Attributes
     ----------

@@ -452,13 +452,19 @@ class FrameCanvas:
 
     def on_front_wheel(self, delta_y: float, x: float, y: float) -> None:
         """A wheel step the page let through (the canvas is active, or Ctrl / Cmd was held):
-        zoom in (``delta_y < 0``) or out about the pointer at canvas ``(x, y)``."""
+        zoom in (``delta_y < 0``) or out about the pointer at canvas ``(x, y)``.
+
+        A mouse wheel's notch (``|delta_y|`` ~100 px) zooms by ``WHEEL_STEP``;
+        a touchpad's small steps zoom by as much less (at most two notches per
+        event).
+        """
         self.wheel_events += 1
         self.session.pointer = (x, y)
         if not delta_y:
             return
+        notches = float(np.clip(-delta_y / 100.0, -2.0, 2.0))
         with self.project.reporting_errors():
-            self.zoom(WHEEL_STEP if delta_y < 0 else 1 / WHEEL_STEP, (x, y))
+            self.zoom(WHEEL_STEP**notches, (x, y))
 
     def on_mouse_wheel(self, delta_x: float, delta_y: float) -> None:
         """Wheel (ipycanvas 0.14 sends the wheel's ``deltaX, deltaY``, no position).

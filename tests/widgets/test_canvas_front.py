@@ -97,10 +97,13 @@ def test_wheel_from_the_page_zooms_about_the_pointer(studio):
     assert canvas.css_class in canvas.widget._dom_classes
     at = canvas.viewport.to_image([100.0, 50.0])
     front._on_front_msg(front, {"event": "wheel", "dy": -100, "x": 100.0, "y": 50.0}, [])
-    assert canvas.viewport.zoom > 1.0 and canvas.wheel_events == 1
+    assert canvas.wheel_events == 1
+    assert canvas.viewport.zoom == pytest.approx(canvas.viewport.base_zoom * 1.25)  # a notch
     np.testing.assert_allclose(canvas.viewport.to_image([100.0, 50.0]), at, atol=1e-9)
-    front._on_front_msg(front, {"event": "wheel", "dy": 100, "x": 100.0, "y": 50.0}, [])
-    assert canvas.viewport.zoom == pytest.approx(canvas.viewport.base_zoom)
+    front._on_front_msg(front, {"event": "wheel", "dy": -10, "x": 100.0, "y": 50.0}, [])
+    assert canvas.viewport.zoom == pytest.approx(canvas.viewport.base_zoom * 1.25**1.1)
+    front._on_front_msg(front, {"event": "wheel", "dy": 500, "x": 100.0, "y": 50.0}, [])
+    assert canvas.viewport.zoom == pytest.approx(canvas.viewport.base_zoom)  # not below fit
     assert studio.project.view.errors == []
 
 

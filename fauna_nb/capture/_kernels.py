@@ -300,3 +300,154 @@ def rotate_joint_about(rest, parents, axes, angles, root_t, world, i, u, delta, 
         elif v > upper[i, k]:
             v = upper[i, k]
         angles[i, k] = v
+
+
+@numba.njit(cache=True, nogil=True)
+def mirror_pairs(rest, parents, pairs):  # pragma: no cover - compiled
+    """Corresponding joints of mirror-image sibling subtrees (left/right limbs).
+
+    Two children of one segment form a bilateral pair when their subtrees
+    have the same size and, in the rest posture, the second one's joints are
+    the first one's reflected across one plane (within 10 % of the subtrees'
+    size; single joints do not count). The pair's representative joints are the first ones, in
+    depth-first order, that do not coincide (a BVH ``LHipJoint`` starts at the
+    pelvis; its child ``LeftUpLeg`` does not).
+
+    Parameters
+    ----------
+    rest : ndarray, shape (n, 4, 4)
+    parents : ndarray of int, shape (n,)
+    pairs : ndarray of int, shape (n, 3)
+        Output rows ``(left joint, right joint, subtree size)``.
+
+    Returns
+    -------
+    int
+        Number of pairs found (rows of ``pairs`` written).
+    """
+    n = parents.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.empty((n, 3, 3))
+    for i in range(n):
+        p = parents[i]
+        for r in range(3):
+            if p < 0:
+                pos[i, r] = rest[i, r, 3]
+                for c in range(3):
+                    rot[i, r, c] = rest[i, r, c]
+            else:
+                pos[i, r] = (pos[p, r] + rot[p, r, 0] * rest[i, 0, 3] + rot[p, r, 1] * rest[i, 1, 3]
+                             + rot[p, r, 2] * rest[i, 2, 3])
+                for c in range(3):
+                    rot[i, r, c] = (rot[p, r, 0] * rest[i, 0, c] + rot[p, r, 1] * rest[i, 1, c]
+                                    + rot[p, r, 2] * rest[i, 2, c])
+    size = np.ones(n, dtype=np.int64)
+    for i in range(n - 1, 0, -1):
+        if parents[i] >= 0:
+            size[parents[i]] += size[i]
+    scale = 0.0
+    for i in range(n):
+        for r in range(3):
+            scale = max(scale, abs(pos[i, r] - pos[0, r]))
+    eps = 1e-6 * max(scale, 1e-12)
+    count = 0
+    for i in range(1, n):
+        for j in range(i + 1, n):
+            if parents[j] != parents[i] or size[j] != size[i] or size[i] < 2:
+                continue
+            L = size[i]
+            k0 = -1
+            for k in range(L):
+                d = 0.0
+                for r in range(3):
+                    d += (pos[i + k, r] - pos[j + k, r]) ** 2
+                if np.sqrt(d) > eps:
+                    k0 = k
+                    break
+            if k0 < 0:
+                continue
+            m = np.empty(3)
+            mid = np.empty(3)
+            nm = 0.0
+            for r in range(3):
+                m[r] = pos[i + k0, r] - pos[j + k0, r]
+                mid[r] = 0.5 * (pos[i + k0, r] + pos[j + k0, r])
+                nm += m[r] * m[r]
+            nm = np.sqrt(nm)
+            for r in range(3):
+                m[r] /= nm
+            extent = nm
+            for k in range(L):
+                d = 0.0
+                for r in range(3):
+                    d += (pos[i + k, r] - pos[i, r]) ** 2
+                extent = max(extent, np.sqrt(d))
+            ok = True
+            for k in range(L):
+                h = 0.0
+                for r in range(3):
+                    h += (pos[i + k, r] - mid[r]) * m[r]
+                err = 0.0
+                for r in range(3):
+                    err += (pos[i + k, r] - 2.0 * h * m[r] - pos[j + k, r]) ** 2
+                if np.sqrt(err) > 0.1 * extent:
+                    ok = False
+                    break
+            if ok:
+                pairs[count, 0] = i + k0
+                pairs[count, 1] = j + k0
+                pairs[count, 2] = L
+                count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def lateral_axis(world, pairs, n_pairs, out):  # pragma: no cover - compiled
+    """The body's left-right axis in world coordinates, from its mirror pairs.
+
+    The mean of the unit vectors between the joints of each pair
+    (:func:`mirror_pairs`), weighted by the pairs' subtree sizes (limbs
+    count more than eyes), signs aligned with the first pair. It is the
+    normal of the sagittal plane, in which legs and arms swing. Falls back
+    to the image normal (+Z) without pairs; ``out`` (3) is written.
+
+    Returns
+    -------
+    bool
+        Whether an axis was found.
+    """
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    for k in range(n_pairs):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        d0 = world[i, 0, 3] - world[j, 0, 3]
+        d1 = world[i, 1, 3] - world[j, 1, 3]
+        d2 = world[i, 2, 3] - world[j, 2, 3]
+        nd = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if nd == 0.0:
+            continue
+        w = pairs[k, 2] / nd
+        if k == 0:
+            f0, f1, f2 = d0, d1, d2
+        elif d0 * f0 + d1 * f1 + d2 * f2 < 0.0:
+            w = -w
+        out[0] += w * d0
+        out[1] += w * d1
+        out[2] += w * d2
+    nrm = np.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2)
+    if nrm < 1e-12:
+        out[0] = 0.0
+        out[1] = 0.0
+        out[2] = 1.0
+        return False
+    for r in range(3):
+        out[r] /= nrm
+    if out[2] < 0.0:  # the same sense as the image normal (the axes are sign-free)
+        for r in range(3):
+            out[r] = -out[r]
+    return True

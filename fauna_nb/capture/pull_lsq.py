@@ -29,7 +29,9 @@ from ._kernels import (
     camera_jacobian,
     elementary,
     fk_range,
+    lateral_axis,
     matmul3,
+    mirror_pairs,
     pre_joint,
     project,
 )
@@ -282,32 +284,50 @@ def _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, hess):  
 
 @numba.njit(cache=True, nogil=True)
 def temporal_blocks(rest, parents, axes, angles, root_t, world, seg_par_ptr, seg_par_idx, par_k,
-                    w_out, w_in, qblk):  # pragma: no cover - compiled
+                    w_out, w_in, qblk, lateral=True):  # pragma: no cover - compiled
     """Per-segment quadratic forms of the anisotropic temporal regulariser.
 
     With ``u_k`` the world axes of a segment's free Euler angles at the given
     (predicted) pose, a change ``d`` of its angles turns it by ``omega = sum_k
-    u_k d_k``; the regulariser is ``w_out^2 (omega_x^2 + omega_y^2) + w_in^2
-    omega_z^2`` (rotations out of the image plane, about image axes, cost more
-    than rotations about the image normal). ``qblk[i] = A^T diag(w) A``.
+    u_k d_k``; the regulariser is ``w_in^2 (omega . n)^2 + w_out^2 (|omega|^2 -
+    (omega . n)^2)``: rotations about ``n`` (in the plane normal to it) cost
+    less than the others. ``n`` is the body's left-right axis at the given
+    pose (:func:`~fauna_nb.capture._kernels.lateral_axis`), the normal of the
+    sagittal plane in which the limbs swing, when ``lateral`` and the skeleton
+    has mirror-image limbs; else the image normal. In a side view both agree;
+    in an oblique view the limbs' swing is not a rotation about the image
+    normal, and penalising it as out-of-plane turned legs onto the mirrored
+    depth branch. ``qblk[i] = A^T diag(w) A``.
     """
     n = angles.shape[0]
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
     U = np.empty((n, 3, 3))
     O = np.empty((n, 3))
     _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
-    wo = w_out * w_out
-    wi = w_in * w_in
+    nrm = np.zeros(3)
+    nrm[2] = 1.0
+    if lateral:
+        pairs = np.empty((n, 3), dtype=np.int64)
+        lateral_axis(world, pairs, mirror_pairs(rest, parents, pairs), nrm)
+    _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, w_out * w_out, w_in * w_in, qblk)
+
+
+@numba.njit(cache=True, nogil=True)
+def _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, wo, wi, qblk):  # pragma: no cover
+    """``qblk[i] = A_i^T (wo (I - n n^T) + wi n n^T) A_i`` with ``A_i`` segment ``i``'s free
+    Euler axes ``U[i, k]`` (columns) and ``n`` the unit vector ``nrm``."""
     qblk[:, :, :] = 0.0
-    for i in range(n):
+    for i in range(qblk.shape[0]):
         p0 = seg_par_ptr[i]
         L = seg_par_ptr[i + 1] - p0
         for r in range(L):
             kr = par_k[seg_par_idx[p0 + r]]
+            ur = U[i, kr, 0] * nrm[0] + U[i, kr, 1] * nrm[1] + U[i, kr, 2] * nrm[2]
             for q in range(L):
                 kq = par_k[seg_par_idx[p0 + q]]
-                qblk[i, r, q] = (wo * (U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1])
-                                 + wi * U[i, kr, 2] * U[i, kq, 2])
+                uq = U[i, kq, 0] * nrm[0] + U[i, kq, 1] * nrm[1] + U[i, kq, 2] * nrm[2]
+                dot = U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1] + U[i, kr, 2] * U[i, kq, 2]
+                qblk[i, r, q] = wo * (dot - ur * uq) + wi * ur * uq
 
 
 @numba.njit(cache=True, nogil=True)
@@ -316,6 +336,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
                theta_prev, theta_key, smooth, prior, lo, hi, n_iter, damping, tol, world,
                max_cols, n_inner, qblk):  # pragma: no cover - compiled
     """Levenberg-Marquardt in place; returns (iterations, final cost).
+
 
     After every accepted step up to ``n_inner`` cheap steps reuse the
     iteration's Cholesky factor with a fresh gradient (a chord, or

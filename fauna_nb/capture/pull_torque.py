@@ -42,8 +42,10 @@ from ._kernels import (
     elementary,
     euler_from,
     fk_range,
+    lateral_axis,
     matmul3,
     mean_residual,
+    mirror_pairs,
     pre_joint,
     rigid_subtree,
     segment_world,
@@ -181,6 +183,68 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
 
 
 @numba.njit(cache=True, nogil=True)
+def _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u, max_step, a, c,
+               k):  # pragma: no cover - compiled
+    """Rotation angle about the unit world axis ``u`` through ``o`` minimising the image residual.
+
+    A vertex ``q = a - o`` turned by ``b`` about ``u`` is ``q_u + cos b q_p + sin b (u x q)``
+    (``q_u`` its part along ``u``, ``q_p`` the rest); its image-plane error to the target ``c``
+    (on the vertex's viewing ray at its depth) is ``g + cos b A + sin b B`` with ``g = o + q_u -
+    c``, ``A = q_p`` and ``B = u x q`` in X and Y. Summed with the weights, the energy is exactly
+    ``k0 cos b + k1 sin b + k2 cos 2b + k3 sin 2b`` (plus a constant) for any axis, tilted to the
+    image or not. Newton's iteration on it from ``b = 0`` (Gauss-Newton's curvature where the
+    exact one is not positive), clipped to ``max_step``, then halved until the energy decreases
+    (else no rotation). ``a``, ``c`` (3) and ``k`` (4) are scratch.
+    """
+    for r in range(4):
+        k[r] = 0.0
+    gn = 0.0
+    for jj in range(idx.shape[0]):
+        j = idx[jj]
+        w = weight[j]
+        if w <= 0.0:
+            continue
+        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
+        q0 = a[0] - o[0]
+        q1 = a[1] - o[1]
+        q2 = a[2] - o[2]
+        qu = q0 * u[0] + q1 * u[1] + q2 * u[2]
+        A0 = q0 - qu * u[0]
+        A1 = q1 - qu * u[1]
+        B0 = u[1] * q2 - u[2] * q1
+        B1 = u[2] * q0 - u[0] * q2
+        g0 = o[0] + qu * u[0] - c[0]
+        g1 = o[1] + qu * u[1] - c[1]
+        k[0] += 2.0 * w * (g0 * A0 + g1 * A1)
+        k[1] += 2.0 * w * (g0 * B0 + g1 * B1)
+        k[2] += 0.5 * w * (A0 * A0 + A1 * A1 - B0 * B0 - B1 * B1)
+        k[3] += w * (A0 * B0 + A1 * B1)
+        gn += 2.0 * w * (B0 * B0 + B1 * B1)
+    if gn <= 1e-300:
+        return 0.0
+    e0 = _trig_energy(k, 0.0)
+    b = 0.0
+    for _ in range(4):
+        cb = np.cos(b)
+        sb = np.sin(b)
+        c2 = np.cos(2.0 * b)
+        s2 = np.sin(2.0 * b)
+        d1 = -k[0] * sb + k[1] * cb - 2.0 * k[2] * s2 + 2.0 * k[3] * c2
+        d2 = -k[0] * cb - k[1] * sb - 4.0 * k[2] * c2 - 4.0 * k[3] * s2
+        if d2 <= 0.0:
+            d2 = gn
+        step = d1 / d2
+        b = min(max(b - step, -max_step), max_step)
+        if abs(step) < 1e-10:
+            break
+    for _ in range(8):
+        if _trig_energy(k, b) < e0:
+            return b
+        b *= 0.5
+    return 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def _clip(v, m):  # pragma: no cover
     if v > m:
         return m
@@ -258,7 +322,7 @@ def _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, u, de
 def torque_kernel(
     rest, parents, axes, subtree_end, angles, root_t, pseg, plocal, target0, target_px,
     weight, cam, adjust, infl_ptr, infl_idx, trans_idx, lower, upper, n_iter, tol, max_step,
-    relax, world,
+    relax, world, sagittal=True,
 ):  # pragma: no cover - compiled
     """Pull one frame in place; returns (sweeps done, final mean residual px).
 
@@ -284,10 +348,16 @@ def torque_kernel(
     M = np.empty((3, 3))
     zaxis = np.zeros(3)
     zaxis[2] = 1.0
+    lat = np.zeros(3)
+    lat[2] = 1.0
+    pairs = np.empty((n, 3), dtype=np.int64)
+    n_pairs = mirror_pairs(rest, parents, pairs) if sagittal else 0
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
     res = mean_residual(world, pseg, plocal, target_px, weight, cam)
     it = 0
     for it in range(1, n_iter + 1):  # noqa: B007 - returned
+        if n_pairs > 0:
+            lateral_axis(world, pairs, n_pairs, lat)
         # ---- root translation parallel to the image plane
         if adjust[0] & TRANSLATE:
             sx = 0.0
@@ -320,11 +390,16 @@ def torque_kernel(
             i1 = subtree_end[i]
             if flags & PLANE:
                 pre_joint(rest, parents, root_t, world, i, P, o)
-                d = _clip(relax * _torque_angle(world, pseg, plocal, target0, weight, cam, idx, o,
-                                                zaxis, a, c), max_step)
+                if n_pairs > 0:  # about the left-right axis: the swing in the sagittal plane
+                    d = relax * _axis_step(world, pseg, plocal, target0, weight, cam, idx, o,
+                                           lat, max_step, a, c, kk)
+                else:
+                    d = _clip(relax * _torque_angle(world, pseg, plocal, target0, weight, cam,
+                                                    idx, o, zaxis, a, c), max_step)
                 if d != 0.0:
-                    _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, zaxis,
-                                  d, lower, upper, G, M, T, ev, Rold, R, E)
+                    _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o,
+                                  lat if n_pairs > 0 else zaxis, d, lower, upper, G, M, T, ev,
+                                  Rold, R, E)
             for k in range(3):
                 if flags & (XAXIS << k):
                     pre_joint(rest, parents, root_t, world, i, P, o)
@@ -352,7 +427,22 @@ def torque_kernel(
                         angles[i, k] = v
                         _update_subtree(rest, parents, axes, angles, root_t, world, i, i1, Rold,
                                         o, G, R, E, T)
-            if flags & OUT:
+            if flags & OUT and n_pairs > 0:
+                # out of the sagittal plane: about n x d (d the long axis)
+                pre_joint(rest, parents, root_t, world, i, P, o)
+                u[0] = lat[1] * world[i, 2, 2] - lat[2] * world[i, 1, 2]
+                u[1] = lat[2] * world[i, 0, 2] - lat[0] * world[i, 2, 2]
+                u[2] = lat[0] * world[i, 1, 2] - lat[1] * world[i, 0, 2]
+                nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+                if nu > 1e-6:
+                    for r in range(3):
+                        u[r] /= nu
+                    b = relax * _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u,
+                                           max_step, a, c, kk)
+                    if b != 0.0:
+                        _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o,
+                                      u, b, lower, upper, G, M, T, ev, Rold, R, E)
+            elif flags & OUT:
                 pre_joint(rest, parents, root_t, world, i, P, o)
                 dx = world[i, 0, 2]
                 dy = world[i, 1, 2]
@@ -381,7 +471,7 @@ def torque_kernel(
 
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
-                      max_step, relaxation=1.0):
+                      max_step, relaxation=1.0, sagittal=True):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -408,5 +498,5 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         problem.pseg, problem.plocal, target0, target_px, weight, problem.cam, problem.adjust,
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
-        float(tolerance), float(max_step), float(relaxation), problem.world,
+        float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
     )

@@ -326,7 +326,8 @@ def _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, wo, wi, qblk):  # prag
             for q in range(L):
                 kq = par_k[seg_par_idx[p0 + q]]
                 uq = U[i, kq, 0] * nrm[0] + U[i, kq, 1] * nrm[1] + U[i, kq, 2] * nrm[2]
-                dot = U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1] + U[i, kr, 2] * U[i, kq, 2]
+                dot = (U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1]
+                       + U[i, kr, 2] * U[i, kq, 2])
                 qblk[i, r, q] = wo * (dot - ur * uq) + wi * ur * uq
 
 

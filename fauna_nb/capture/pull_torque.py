@@ -20,6 +20,17 @@ derivations):
   the frame whose X axis is the projected long axis (a Newton step; the
   Gauss-Newton denominator ``sum w a_z^2`` is used when the Newton one is not
   positive).
+* **Sagittal first** (default, ``sagittal=True``, for skeletons with
+  mirror-image limbs): ``"plane"`` turns about the body's left-right axis
+  ``n`` (:func:`~fauna_nb.capture._kernels.lateral_axis`, the normal of the
+  plane in which legs and arms swing) and ``"out"`` about ``n x d``, both by
+  the exact minimiser of the image residual along that one rotation
+  (:func:`_axis_step`). In a side view ``n`` is the image normal and this is
+  the method above; in an oblique view (limb planes turned from the image
+  plane) the image-normal rotations split each swing into an in-image turn
+  plus an out-of-plane turn, and when a bone crossed the image plane the
+  out-of-plane step mirrored its depth (the 30-degree horse gallop: 9.7 %
+  of height before, 5.6 % after; see ``docs/pull.md``).
 
 Joint limits (box limits on the Euler angles) are enforced after every
 adjustment. Speed: forward kinematics runs once per sweep; an adjustment
@@ -322,7 +333,7 @@ def _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, u, de
 def torque_kernel(
     rest, parents, axes, subtree_end, angles, root_t, pseg, plocal, target0, target_px,
     weight, cam, adjust, infl_ptr, infl_idx, trans_idx, lower, upper, n_iter, tol, max_step,
-    relax, world, sagittal=True,
+    relax, world, sagittal=True, symmetric=False,
 ):  # pragma: no cover - compiled
     """Pull one frame in place; returns (sweeps done, final mean residual px).
 
@@ -381,8 +392,9 @@ def torque_kernel(
                 for s in range(n):  # every transform shifts with the root
                     world[s, 0, 3] += dx
                     world[s, 1, 3] += dy
-        # ---- rotations, proximal to distal
-        for i in range(n):
+        # ---- rotations, proximal to distal (then back, distal to proximal, when symmetric)
+        for step in range(2 * n if symmetric else n):
+            i = step if step < n else 2 * n - 1 - step
             idx = infl_idx[infl_ptr[i]:infl_ptr[i + 1]]
             if idx.shape[0] == 0:
                 continue
@@ -471,7 +483,7 @@ def torque_kernel(
 
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
-                      max_step, relaxation=1.0, sagittal=True):
+                      max_step, relaxation=1.0, sagittal=True, symmetric=False):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -486,6 +498,20 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         Contour vertices in pixels (finite where ``weight > 0``).
     weight : ndarray, shape (m,)
         Per-vertex weight; 0 for absent or hidden vertices.
+    n_iterations, tolerance, max_step, relaxation
+        Sweeps at most, residual change that stops them (px), largest single
+        rotation (rad), over-relaxation factor.
+    sagittal : bool
+        Turn segments about the body's left-right axis (the normal of the
+        sagittal plane, from the skeleton's mirror-image limbs) and out of
+        that plane, instead of about the image normal and out of the image
+        plane. The same in a side view; in an oblique view the limbs' swing
+        stays one rotation, so a bone crossing the image plane continues
+        instead of taking its depth mirror. Without mirror pairs the image
+        normal is used.
+    symmetric : bool
+        Each sweep visits the segments proximal to distal, then back distal
+        to proximal (symmetric Gauss-Seidel).
 
     Returns
     -------
@@ -499,4 +525,5 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
         float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
+        bool(symmetric),
     )

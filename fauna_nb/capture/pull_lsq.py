@@ -38,6 +38,9 @@ from ._kernels import (
 
 __all__ = ["lsq_pull_frame", "lsq_residuals_and_jacobian", "temporal_blocks"]
 
+#: default absolute stopping gain of :func:`lsq_pull_frame`, px^2 per vertex
+ABS_TOLERANCE = 1e-5
+
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def _cholesky_solve(A, b, L, y, x):  # pragma: no cover - compiled
@@ -335,8 +338,12 @@ def _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, wo, wi, qblk):  # prag
 def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, weight, cam,
                par_seg, par_k, is_angle, seg_par_ptr, seg_par_idx, anc_ptr, anc_idx, trans_par,
                theta_prev, theta_key, smooth, prior, lo, hi, n_iter, damping, tol, world,
-               max_cols, n_inner, qblk):  # pragma: no cover - compiled
+               max_cols, n_inner, qblk, abs_tol=0.0):  # pragma: no cover - compiled
     """Levenberg-Marquardt in place; returns (iterations, final cost).
+
+    Stops when an iteration gains less than ``tol * cost + abs_tol * sum(w)``
+    (``abs_tol`` in pixels squared per vertex: with noisy keypoints the
+    relative gains stay above ``tol`` long after the fit stopped changing).
 
 
     After every accepted step up to ``n_inner`` cheap steps reuse the
@@ -373,6 +380,11 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
                  cam, theta, theta_prev, theta_key, is_angle, smooth, prior)
     cost += _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx)
     mu = damping
+    wsum = 0.0
+    for j in range(pseg.shape[0]):
+        if weight[j] > 0.0:
+            wsum += weight[j]
+    gain_floor = abs_tol * wsum
     it = 0
     for it in range(1, n_iter + 1):  # noqa: B007 - returned
         # world is current for theta here
@@ -442,7 +454,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
         cost = new_cost
         # chord steps with the same factor (world is current for theta)
         for _ in range(n_inner):
-            if gain <= tol * cost or cost < 1e-12:
+            if gain <= tol * cost + gain_floor or cost < 1e-12:
                 break
             _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
             _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_seg, par_k,
@@ -464,7 +476,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             gain += cost - new_cost
             theta[:] = trial
             cost = new_cost
-        if gain <= tol * cost or cost < 1e-12:
+        if gain <= tol * cost + gain_floor or cost < 1e-12:
             break
     return it, cost
 
@@ -522,7 +534,7 @@ def _args(problem):
 
 def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta_key, *,
                    n_iterations, damping, smoothness, prior, tolerance=1e-7, inner_steps=10,
-                   temporal=None):
+                   temporal=None, abs_tolerance=ABS_TOLERANCE):
     """Pull one frame by Levenberg-Marquardt (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -553,6 +565,9 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
     temporal : ndarray, shape (n_segments, 3, 3), optional
         Per-segment quadratic forms of the temporal regulariser about
         ``theta_prev`` (:func:`temporal_blocks`); default none.
+    abs_tolerance : float
+        Also stop when an iteration lowers the mean squared pixel residual
+        per vertex by less than this (pixels squared).
 
     Returns
     -------
@@ -565,6 +580,7 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
         float(smoothness), float(prior), problem.par_lo, problem.par_hi, int(n_iterations),
         float(damping), float(tolerance), problem.world, problem.max_cols, int(inner_steps),
         np.zeros((problem.rest.shape[0], 3, 3)) if temporal is None else temporal,
+        float(abs_tolerance),
     )
 
 

@@ -86,6 +86,20 @@ def _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c):  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
+def _offsets(world, pseg, plocal, target0, weight, cam, j, o, q, p):  # pragma: no cover
+    """Weight of vertex ``j``; when positive, ``q = a_j - o`` and ``p = c_j - o`` (its anchor and
+    target at the anchor's depth) are written."""
+    w = weight[j]
+    if w <= 0.0:
+        return 0.0
+    _anchor_and_target(world, pseg, plocal, target0, cam, j, q, p)
+    for r in range(3):
+        q[r] -= o[r]
+        p[r] -= o[r]
+    return w
+
+
+@numba.njit(cache=True, nogil=True)
 def _atan2(y, x):  # pragma: no cover - compiled
     """``arctan2(y, x)``; small angles (``|y| < 0.1 x``) by their series, exact to 1e-13."""
     if x > 0.0 and abs(y) < 0.1 * x:
@@ -102,17 +116,11 @@ def _torque_angle(world, pseg, plocal, target0, weight, cam, idx, o, u, a, c):  
     num = 0.0
     den = 0.0
     for jj in range(idx.shape[0]):
-        j = idx[jj]
-        w = weight[j]
+        w = _offsets(world, pseg, plocal, target0, weight, cam, idx[jj], o, a, c)
         if w <= 0.0:
             continue
-        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
-        q0 = a[0] - o[0]
-        q1 = a[1] - o[1]
-        q2 = a[2] - o[2]
-        p0 = c[0] - o[0]
-        p1 = c[1] - o[1]
-        p2 = c[2] - o[2]
+        q0, q1, q2 = a[0], a[1], a[2]
+        p0, p1, p2 = c[0], c[1], c[2]
         qu = q0 * u[0] + q1 * u[1] + q2 * u[2]
         pu = p0 * u[0] + p1 * u[1] + p2 * u[2]
         q0 -= qu * u[0]
@@ -211,21 +219,16 @@ def _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u, max_step, a
         k[r] = 0.0
     gn = 0.0
     for jj in range(idx.shape[0]):
-        j = idx[jj]
-        w = weight[j]
+        w = _offsets(world, pseg, plocal, target0, weight, cam, idx[jj], o, a, c)
         if w <= 0.0:
             continue
-        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
-        q0 = a[0] - o[0]
-        q1 = a[1] - o[1]
-        q2 = a[2] - o[2]
-        qu = q0 * u[0] + q1 * u[1] + q2 * u[2]
-        A0 = q0 - qu * u[0]
-        A1 = q1 - qu * u[1]
-        B0 = u[1] * q2 - u[2] * q1
-        B1 = u[2] * q0 - u[0] * q2
-        g0 = o[0] + qu * u[0] - c[0]
-        g1 = o[1] + qu * u[1] - c[1]
+        qu = a[0] * u[0] + a[1] * u[1] + a[2] * u[2]
+        A0 = a[0] - qu * u[0]
+        A1 = a[1] - qu * u[1]
+        B0 = u[1] * a[2] - u[2] * a[1]
+        B1 = u[2] * a[0] - u[0] * a[2]
+        g0 = qu * u[0] - c[0]
+        g1 = qu * u[1] - c[1]
         k[0] += 2.0 * w * (g0 * A0 + g1 * A1)
         k[1] += 2.0 * w * (g0 * B0 + g1 * B1)
         k[2] += 0.5 * w * (A0 * A0 + A1 * A1 - B0 * B0 - B1 * B1)

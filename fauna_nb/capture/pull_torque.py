@@ -486,7 +486,8 @@ def torque_kernel(
 
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
-                      max_step, relaxation=1.0, sagittal=True, symmetric=False):
+                      max_step, relaxation=1.0, sagittal=True, symmetric=False,
+                      polish=float("inf"), polish_iterations=5):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -515,6 +516,11 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
     symmetric : bool
         Each sweep visits the segments proximal to distal, then back distal
         to proximal (symmetric Gauss-Seidel).
+    polish : float
+        When the sweeps end above this mean residual (px), up to
+        ``polish_iterations`` Levenberg-Marquardt iterations
+        (:func:`~fauna_nb.capture.pull_lsq.lsq_pull_frame`) continue from
+        their result; default never.
 
     Returns
     -------
@@ -522,7 +528,7 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         Sweeps done and the final mean residual in pixels.
     """
     target0 = problem.unproject0(target_px)
-    return torque_kernel(
+    out = torque_kernel(
         problem.rest, problem.parents, problem.axes, problem.subtree_end, angles, root_t,
         problem.pseg, problem.plocal, target0, target_px, weight, problem.cam, problem.adjust,
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
@@ -530,3 +536,16 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
         bool(symmetric),
     )
+    if not out[1] > polish:
+        return out
+    # a few Levenberg-Marquardt steps from the sweeps' result finish what coordinate descent
+    # approaches slowly (coupled chains); the pose they start from is their only prior
+    from .pull_lsq import lsq_pull_frame
+
+    theta = problem.params_of(angles, root_t)
+    it2, _ = lsq_pull_frame(problem, angles, root_t, target_px, weight, theta, theta,
+                            n_iterations=polish_iterations, damping=1e-3, smoothness=0.0,
+                            prior=0.0)
+    res = mean_residual(problem.world, problem.pseg, problem.plocal, target_px, weight,
+                        problem.cam)
+    return out[0] + it2, res

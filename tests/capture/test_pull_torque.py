@@ -36,3 +36,33 @@ def test_axis_step_recovers_a_rotation_about_a_tilted_axis(tilt):
     b = _axis_step(world, pseg, plocal, plocal[:, :2].copy(), np.ones(m), cam, idx,
                    np.zeros(3), u, 0.5, np.empty(3), np.empty(3), np.empty(4))
     assert abs(b) < 1e-12
+
+
+def test_polish_finishes_what_the_sweeps_leave():
+    """One sweep leaves a residual; the LM polish from its result brings it down."""
+    import fauna_nb
+    from fauna_nb.capture import OrthographicCamera, anchor_points, prepare_problem
+    from fauna_nb.capture.pull_torque import torque_pull_frame
+    from fauna_nb.model import forward_kinematics
+
+    sk = fauna_nb.horse()
+    n = sk.n_segments
+    rng = np.random.default_rng(0)
+    rot0 = np.zeros((n, 3))
+    rot1 = rot0 + rng.normal(0.0, 0.05, (n, 3))
+    cam = OrthographicCamera(300.0, 400.0, 300.0)
+    w0 = forward_kinematics(sk, (rot0, np.zeros(3)))
+    w1 = forward_kinematics(sk, (rot1, np.zeros(3)))
+    anchors = anchor_points(sk, (rot0, np.zeros(3)), cam.project(w0[:, :3, 3]), cam,
+                            candidates=[f"segment:{s}" for s in sk.names], frame=0)
+    target = cam.project(anchors.world_points(w1))
+    prob = prepare_problem(sk, anchors, cam)
+    weight = np.ones(anchors.n_points)
+    res = []
+    for polish in (np.inf, 0.0):
+        a, t = rot0.copy(), np.zeros(3)
+        _, r = torque_pull_frame(prob, a, t, target, weight, n_iterations=1, tolerance=0.0,
+                                 max_step=0.5, polish=polish)
+        res.append(r)
+    assert res[0] > 0.05
+    assert res[1] < 0.5 * res[0]

@@ -29,12 +29,17 @@ from ._kernels import (
     camera_jacobian,
     elementary,
     fk_range,
+    lateral_axis,
     matmul3,
+    mirror_pairs,
     pre_joint,
     project,
 )
 
 __all__ = ["lsq_pull_frame", "lsq_residuals_and_jacobian", "temporal_blocks"]
+
+#: default absolute stopping gain of :func:`lsq_pull_frame`, px^2 per vertex
+ABS_TOLERANCE = 1e-5
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -282,40 +287,64 @@ def _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, hess):  
 
 @numba.njit(cache=True, nogil=True)
 def temporal_blocks(rest, parents, axes, angles, root_t, world, seg_par_ptr, seg_par_idx, par_k,
-                    w_out, w_in, qblk):  # pragma: no cover - compiled
+                    w_out, w_in, qblk, lateral=True):  # pragma: no cover - compiled
     """Per-segment quadratic forms of the anisotropic temporal regulariser.
 
     With ``u_k`` the world axes of a segment's free Euler angles at the given
     (predicted) pose, a change ``d`` of its angles turns it by ``omega = sum_k
-    u_k d_k``; the regulariser is ``w_out^2 (omega_x^2 + omega_y^2) + w_in^2
-    omega_z^2`` (rotations out of the image plane, about image axes, cost more
-    than rotations about the image normal). ``qblk[i] = A^T diag(w) A``.
+    u_k d_k``; the regulariser is ``w_in^2 (omega . n)^2 + w_out^2 (|omega|^2 -
+    (omega . n)^2)``: rotations about ``n`` (in the plane normal to it) cost
+    less than the others. ``n`` is the body's left-right axis at the given
+    pose (:func:`~fauna_nb.capture._kernels.lateral_axis`), the normal of the
+    sagittal plane in which the limbs swing, when ``lateral`` and the skeleton
+    has mirror-image limbs; else the image normal. In a side view both agree;
+    in an oblique view the limbs' swing is not a rotation about the image
+    normal, and penalising it as out-of-plane turned legs onto the mirrored
+    depth branch. ``qblk[i] = A^T diag(w) A``.
     """
     n = angles.shape[0]
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
     U = np.empty((n, 3, 3))
     O = np.empty((n, 3))
     _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
-    wo = w_out * w_out
-    wi = w_in * w_in
+    nrm = np.zeros(3)
+    nrm[2] = 1.0
+    if lateral:
+        pairs = np.empty((n, 3), dtype=np.int64)
+        lateral_axis(world, pairs, mirror_pairs(rest, parents, pairs), nrm)
+    _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, w_out * w_out, w_in * w_in, qblk)
+
+
+@numba.njit(cache=True, nogil=True)
+def _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, wo, wi, qblk):  # pragma: no cover
+    """``qblk[i] = A_i^T (wo (I - n n^T) + wi n n^T) A_i`` with ``A_i`` segment ``i``'s free
+    Euler axes ``U[i, k]`` (columns) and ``n`` the unit vector ``nrm``."""
     qblk[:, :, :] = 0.0
-    for i in range(n):
+    for i in range(qblk.shape[0]):
         p0 = seg_par_ptr[i]
         L = seg_par_ptr[i + 1] - p0
         for r in range(L):
             kr = par_k[seg_par_idx[p0 + r]]
+            ur = U[i, kr, 0] * nrm[0] + U[i, kr, 1] * nrm[1] + U[i, kr, 2] * nrm[2]
             for q in range(L):
                 kq = par_k[seg_par_idx[p0 + q]]
-                qblk[i, r, q] = (wo * (U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1])
-                                 + wi * U[i, kr, 2] * U[i, kq, 2])
+                uq = U[i, kq, 0] * nrm[0] + U[i, kq, 1] * nrm[1] + U[i, kq, 2] * nrm[2]
+                dot = (U[i, kr, 0] * U[i, kq, 0] + U[i, kr, 1] * U[i, kq, 1]
+                       + U[i, kr, 2] * U[i, kq, 2])
+                qblk[i, r, q] = wo * (dot - ur * uq) + wi * ur * uq
 
 
 @numba.njit(cache=True, nogil=True)
 def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, weight, cam,
                par_seg, par_k, is_angle, seg_par_ptr, seg_par_idx, anc_ptr, anc_idx, trans_par,
                theta_prev, theta_key, smooth, prior, lo, hi, n_iter, damping, tol, world,
-               max_cols, n_inner, qblk):  # pragma: no cover - compiled
+               max_cols, n_inner, qblk, abs_tol=0.0):  # pragma: no cover - compiled
     """Levenberg-Marquardt in place; returns (iterations, final cost).
+
+    Stops when an iteration gains less than ``tol * cost + abs_tol * sum(w)``
+    (``abs_tol`` in pixels squared per vertex: with noisy keypoints the
+    relative gains stay above ``tol`` long after the fit stopped changing).
+
 
     After every accepted step up to ``n_inner`` cheap steps reuse the
     iteration's Cholesky factor with a fresh gradient (a chord, or
@@ -351,6 +380,11 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
                  cam, theta, theta_prev, theta_key, is_angle, smooth, prior)
     cost += _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx)
     mu = damping
+    wsum = 0.0
+    for j in range(pseg.shape[0]):
+        if weight[j] > 0.0:
+            wsum += weight[j]
+    gain_floor = abs_tol * wsum
     it = 0
     for it in range(1, n_iter + 1):  # noqa: B007 - returned
         # world is current for theta here
@@ -420,7 +454,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
         cost = new_cost
         # chord steps with the same factor (world is current for theta)
         for _ in range(n_inner):
-            if gain <= tol * cost or cost < 1e-12:
+            if gain <= tol * cost + gain_floor or cost < 1e-12:
                 break
             _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
             _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_seg, par_k,
@@ -442,7 +476,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             gain += cost - new_cost
             theta[:] = trial
             cost = new_cost
-        if gain <= tol * cost or cost < 1e-12:
+        if gain <= tol * cost + gain_floor or cost < 1e-12:
             break
     return it, cost
 
@@ -500,7 +534,7 @@ def _args(problem):
 
 def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta_key, *,
                    n_iterations, damping, smoothness, prior, tolerance=1e-7, inner_steps=10,
-                   temporal=None):
+                   temporal=None, abs_tolerance=ABS_TOLERANCE):
     """Pull one frame by Levenberg-Marquardt (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -531,6 +565,9 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
     temporal : ndarray, shape (n_segments, 3, 3), optional
         Per-segment quadratic forms of the temporal regulariser about
         ``theta_prev`` (:func:`temporal_blocks`); default none.
+    abs_tolerance : float
+        Also stop when an iteration lowers the mean squared pixel residual
+        per vertex by less than this (pixels squared).
 
     Returns
     -------
@@ -543,6 +580,7 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
         float(smoothness), float(prior), problem.par_lo, problem.par_hi, int(n_iterations),
         float(damping), float(tolerance), problem.world, problem.max_cols, int(inner_steps),
         np.zeros((problem.rest.shape[0], 3, 3)) if temporal is None else temporal,
+        float(abs_tolerance),
     )
 
 

@@ -20,6 +20,17 @@ derivations):
   the frame whose X axis is the projected long axis (a Newton step; the
   Gauss-Newton denominator ``sum w a_z^2`` is used when the Newton one is not
   positive).
+* **Sagittal first** (default, ``sagittal=True``, for skeletons with
+  mirror-image limbs): ``"plane"`` turns about the body's left-right axis
+  ``n`` (:func:`~fauna_nb.capture._kernels.lateral_axis`, the normal of the
+  plane in which legs and arms swing) and ``"out"`` about ``n x d``, both by
+  the exact minimiser of the image residual along that one rotation
+  (:func:`_axis_step`). In a side view ``n`` is the image normal and this is
+  the method above; in an oblique view (limb planes turned from the image
+  plane) the image-normal rotations split each swing into an in-image turn
+  plus an out-of-plane turn, and when a bone crossed the image plane the
+  out-of-plane step mirrored its depth (the 30-degree horse gallop: 9.7 %
+  of height before, 5.6 % after; see ``docs/pull.md``).
 
 Joint limits (box limits on the Euler angles) are enforced after every
 adjustment. Speed: forward kinematics runs once per sweep; an adjustment
@@ -42,8 +53,10 @@ from ._kernels import (
     elementary,
     euler_from,
     fk_range,
+    lateral_axis,
     matmul3,
     mean_residual,
+    mirror_pairs,
     pre_joint,
     rigid_subtree,
     segment_world,
@@ -73,6 +86,20 @@ def _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c):  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
+def _offsets(world, pseg, plocal, target0, weight, cam, j, o, q, p):  # pragma: no cover
+    """Weight of vertex ``j``; when positive, ``q = a_j - o`` and ``p = c_j - o`` (its anchor and
+    target at the anchor's depth) are written."""
+    w = weight[j]
+    if w <= 0.0:
+        return 0.0
+    _anchor_and_target(world, pseg, plocal, target0, cam, j, q, p)
+    for r in range(3):
+        q[r] -= o[r]
+        p[r] -= o[r]
+    return w
+
+
+@numba.njit(cache=True, nogil=True)
 def _atan2(y, x):  # pragma: no cover - compiled
     """``arctan2(y, x)``; small angles (``|y| < 0.1 x``) by their series, exact to 1e-13."""
     if x > 0.0 and abs(y) < 0.1 * x:
@@ -89,17 +116,11 @@ def _torque_angle(world, pseg, plocal, target0, weight, cam, idx, o, u, a, c):  
     num = 0.0
     den = 0.0
     for jj in range(idx.shape[0]):
-        j = idx[jj]
-        w = weight[j]
+        w = _offsets(world, pseg, plocal, target0, weight, cam, idx[jj], o, a, c)
         if w <= 0.0:
             continue
-        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
-        q0 = a[0] - o[0]
-        q1 = a[1] - o[1]
-        q2 = a[2] - o[2]
-        p0 = c[0] - o[0]
-        p1 = c[1] - o[1]
-        p2 = c[2] - o[2]
+        q0, q1, q2 = a[0], a[1], a[2]
+        p0, p1, p2 = c[0], c[1], c[2]
         qu = q0 * u[0] + q1 * u[1] + q2 * u[2]
         pu = p0 * u[0] + p1 * u[1] + p2 * u[2]
         q0 -= qu * u[0]
@@ -173,6 +194,63 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
         return 0.0
     b = np.arctan(num / den)
     b = min(max(b, -max_step), max_step)
+    for _ in range(8):
+        if _trig_energy(k, b) < e0:
+            return b
+        b *= 0.5
+    return 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u, max_step, a, c,
+               k):  # pragma: no cover - compiled
+    """Rotation angle about the unit world axis ``u`` through ``o`` minimising the image residual.
+
+    A vertex ``q = a - o`` turned by ``b`` about ``u`` is ``q_u + cos b q_p + sin b (u x q)``
+    (``q_u`` its part along ``u``, ``q_p`` the rest); its image-plane error to the target ``c``
+    (on the vertex's viewing ray at its depth) is ``g + cos b A + sin b B`` with ``g = o + q_u -
+    c``, ``A = q_p`` and ``B = u x q`` in X and Y. Summed with the weights, the energy is exactly
+    ``k0 cos b + k1 sin b + k2 cos 2b + k3 sin 2b`` (plus a constant) for any axis, tilted to the
+    image or not. Newton's iteration on it from ``b = 0`` (Gauss-Newton's curvature where the
+    exact one is not positive), clipped to ``max_step``, then halved until the energy decreases
+    (else no rotation). ``a``, ``c`` (3) and ``k`` (4) are scratch.
+    """
+    for r in range(4):
+        k[r] = 0.0
+    gn = 0.0
+    for jj in range(idx.shape[0]):
+        w = _offsets(world, pseg, plocal, target0, weight, cam, idx[jj], o, a, c)
+        if w <= 0.0:
+            continue
+        qu = a[0] * u[0] + a[1] * u[1] + a[2] * u[2]
+        A0 = a[0] - qu * u[0]
+        A1 = a[1] - qu * u[1]
+        B0 = u[1] * a[2] - u[2] * a[1]
+        B1 = u[2] * a[0] - u[0] * a[2]
+        g0 = qu * u[0] - c[0]
+        g1 = qu * u[1] - c[1]
+        k[0] += 2.0 * w * (g0 * A0 + g1 * A1)
+        k[1] += 2.0 * w * (g0 * B0 + g1 * B1)
+        k[2] += 0.5 * w * (A0 * A0 + A1 * A1 - B0 * B0 - B1 * B1)
+        k[3] += w * (A0 * B0 + A1 * B1)
+        gn += 2.0 * w * (B0 * B0 + B1 * B1)
+    if gn <= 1e-300:
+        return 0.0
+    e0 = _trig_energy(k, 0.0)
+    b = 0.0
+    for _ in range(4):
+        cb = np.cos(b)
+        sb = np.sin(b)
+        c2 = np.cos(2.0 * b)
+        s2 = np.sin(2.0 * b)
+        d1 = -k[0] * sb + k[1] * cb - 2.0 * k[2] * s2 + 2.0 * k[3] * c2
+        d2 = -k[0] * cb - k[1] * sb - 4.0 * k[2] * c2 - 4.0 * k[3] * s2
+        if d2 <= 0.0:
+            d2 = gn
+        step = d1 / d2
+        b = min(max(b - step, -max_step), max_step)
+        if abs(step) < 1e-10:
+            break
     for _ in range(8):
         if _trig_energy(k, b) < e0:
             return b
@@ -258,7 +336,7 @@ def _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, u, de
 def torque_kernel(
     rest, parents, axes, subtree_end, angles, root_t, pseg, plocal, target0, target_px,
     weight, cam, adjust, infl_ptr, infl_idx, trans_idx, lower, upper, n_iter, tol, max_step,
-    relax, world,
+    relax, world, sagittal=True, symmetric=False,
 ):  # pragma: no cover - compiled
     """Pull one frame in place; returns (sweeps done, final mean residual px).
 
@@ -284,10 +362,16 @@ def torque_kernel(
     M = np.empty((3, 3))
     zaxis = np.zeros(3)
     zaxis[2] = 1.0
+    lat = np.zeros(3)
+    lat[2] = 1.0
+    pairs = np.empty((n, 3), dtype=np.int64)
+    n_pairs = mirror_pairs(rest, parents, pairs) if sagittal else 0
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
     res = mean_residual(world, pseg, plocal, target_px, weight, cam)
     it = 0
     for it in range(1, n_iter + 1):  # noqa: B007 - returned
+        if n_pairs > 0:
+            lateral_axis(world, pairs, n_pairs, lat)
         # ---- root translation parallel to the image plane
         if adjust[0] & TRANSLATE:
             sx = 0.0
@@ -311,8 +395,9 @@ def torque_kernel(
                 for s in range(n):  # every transform shifts with the root
                     world[s, 0, 3] += dx
                     world[s, 1, 3] += dy
-        # ---- rotations, proximal to distal
-        for i in range(n):
+        # ---- rotations, proximal to distal (then back, distal to proximal, when symmetric)
+        for step in range(2 * n if symmetric else n):
+            i = step if step < n else 2 * n - 1 - step
             idx = infl_idx[infl_ptr[i]:infl_ptr[i + 1]]
             if idx.shape[0] == 0:
                 continue
@@ -320,11 +405,16 @@ def torque_kernel(
             i1 = subtree_end[i]
             if flags & PLANE:
                 pre_joint(rest, parents, root_t, world, i, P, o)
-                d = _clip(relax * _torque_angle(world, pseg, plocal, target0, weight, cam, idx, o,
-                                                zaxis, a, c), max_step)
+                if n_pairs > 0:  # about the left-right axis: the swing in the sagittal plane
+                    d = relax * _axis_step(world, pseg, plocal, target0, weight, cam, idx, o,
+                                           lat, max_step, a, c, kk)
+                else:
+                    d = _clip(relax * _torque_angle(world, pseg, plocal, target0, weight, cam,
+                                                    idx, o, zaxis, a, c), max_step)
                 if d != 0.0:
-                    _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, zaxis,
-                                  d, lower, upper, G, M, T, ev, Rold, R, E)
+                    _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o,
+                                  lat if n_pairs > 0 else zaxis, d, lower, upper, G, M, T, ev,
+                                  Rold, R, E)
             for k in range(3):
                 if flags & (XAXIS << k):
                     pre_joint(rest, parents, root_t, world, i, P, o)
@@ -352,7 +442,22 @@ def torque_kernel(
                         angles[i, k] = v
                         _update_subtree(rest, parents, axes, angles, root_t, world, i, i1, Rold,
                                         o, G, R, E, T)
-            if flags & OUT:
+            if flags & OUT and n_pairs > 0:
+                # out of the sagittal plane: about n x d (d the long axis)
+                pre_joint(rest, parents, root_t, world, i, P, o)
+                u[0] = lat[1] * world[i, 2, 2] - lat[2] * world[i, 1, 2]
+                u[1] = lat[2] * world[i, 0, 2] - lat[0] * world[i, 2, 2]
+                u[2] = lat[0] * world[i, 1, 2] - lat[1] * world[i, 0, 2]
+                nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+                if nu > 1e-6:
+                    for r in range(3):
+                        u[r] /= nu
+                    b = relax * _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u,
+                                           max_step, a, c, kk)
+                    if b != 0.0:
+                        _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o,
+                                      u, b, lower, upper, G, M, T, ev, Rold, R, E)
+            elif flags & OUT:
                 pre_joint(rest, parents, root_t, world, i, P, o)
                 dx = world[i, 0, 2]
                 dy = world[i, 1, 2]
@@ -381,7 +486,8 @@ def torque_kernel(
 
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
-                      max_step, relaxation=1.0):
+                      max_step, relaxation=1.0, sagittal=True, symmetric=False,
+                      polish=float("inf"), polish_iterations=5):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -396,6 +502,25 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         Contour vertices in pixels (finite where ``weight > 0``).
     weight : ndarray, shape (m,)
         Per-vertex weight; 0 for absent or hidden vertices.
+    n_iterations, tolerance, max_step, relaxation
+        Sweeps at most, residual change that stops them (px), largest single
+        rotation (rad), over-relaxation factor.
+    sagittal : bool
+        Turn segments about the body's left-right axis (the normal of the
+        sagittal plane, from the skeleton's mirror-image limbs) and out of
+        that plane, instead of about the image normal and out of the image
+        plane. The same in a side view; in an oblique view the limbs' swing
+        stays one rotation, so a bone crossing the image plane continues
+        instead of taking its depth mirror. Without mirror pairs the image
+        normal is used.
+    symmetric : bool
+        Each sweep visits the segments proximal to distal, then back distal
+        to proximal (symmetric Gauss-Seidel).
+    polish : float
+        When the sweeps end above this mean residual (px), up to
+        ``polish_iterations`` Levenberg-Marquardt iterations
+        (:func:`~fauna_nb.capture.pull_lsq.lsq_pull_frame`) continue from
+        their result; default never.
 
     Returns
     -------
@@ -403,10 +528,24 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         Sweeps done and the final mean residual in pixels.
     """
     target0 = problem.unproject0(target_px)
-    return torque_kernel(
+    out = torque_kernel(
         problem.rest, problem.parents, problem.axes, problem.subtree_end, angles, root_t,
         problem.pseg, problem.plocal, target0, target_px, weight, problem.cam, problem.adjust,
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
-        float(tolerance), float(max_step), float(relaxation), problem.world,
+        float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
+        bool(symmetric),
     )
+    if not out[1] > polish:
+        return out
+    # a few Levenberg-Marquardt steps from the sweeps' result finish what coordinate descent
+    # approaches slowly (coupled chains); the pose they start from is their only prior
+    from .pull_lsq import lsq_pull_frame
+
+    theta = problem.params_of(angles, root_t)
+    it2, _ = lsq_pull_frame(problem, angles, root_t, target_px, weight, theta, theta,
+                            n_iterations=polish_iterations, damping=1e-3, smoothness=0.0,
+                            prior=0.0)
+    res = mean_residual(problem.world, problem.pseg, problem.plocal, target_px, weight,
+                        problem.cam)
+    return out[0] + it2, res

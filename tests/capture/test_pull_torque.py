@@ -1,0 +1,68 @@
+"""The torque pull's exact rotation step about an axis tilted to the image."""
+
+import numpy as np
+import pytest
+
+from fauna_nb.capture.pull_torque import _axis_step
+
+
+def _rotate(u, b, q):
+    u = u / np.linalg.norm(u)
+    return (q * np.cos(b) + np.cross(u, q) * np.sin(b) + u * (u @ q) * (1.0 - np.cos(b)))
+
+
+@pytest.mark.parametrize("tilt", [0.0, 30.0, 60.0])
+def test_axis_step_recovers_a_rotation_about_a_tilted_axis(tilt):
+    rng = np.random.default_rng(3)
+    m = 6
+    world = np.zeros((1, 4, 4))
+    world[0] = np.eye(4)
+    plocal = rng.normal(size=(m, 3))
+    pseg = np.zeros(m, dtype=np.int64)
+    t = np.radians(tilt)
+    u = np.array([np.sin(t), 0.0, np.cos(t)])  # the image normal turned about Y
+    truth = 0.3
+    moved = np.array([_rotate(u, truth, p) for p in plocal])
+    target0 = moved[:, :2].copy()  # orthographic: the image is X, Y
+    cam = np.array([1.0, 0.0, 0.0, np.inf])
+    idx = np.arange(m, dtype=np.int64)
+    b = _axis_step(world, pseg, plocal, target0, np.ones(m), cam, idx, np.zeros(3), u, 0.5,
+                   np.empty(3), np.empty(3), np.empty(4))
+    assert abs(b - truth) < 1e-8
+    # clipped to the largest step, and no step when the vertices already fit
+    b = _axis_step(world, pseg, plocal, target0, np.ones(m), cam, idx, np.zeros(3), u, 0.1,
+                   np.empty(3), np.empty(3), np.empty(4))
+    assert abs(b - 0.1) < 1e-12
+    b = _axis_step(world, pseg, plocal, plocal[:, :2].copy(), np.ones(m), cam, idx,
+                   np.zeros(3), u, 0.5, np.empty(3), np.empty(3), np.empty(4))
+    assert abs(b) < 1e-12
+
+
+def test_polish_finishes_what_the_sweeps_leave():
+    """One sweep leaves a residual; the LM polish from its result brings it down."""
+    import fauna_nb
+    from fauna_nb.capture import OrthographicCamera, anchor_points, prepare_problem
+    from fauna_nb.capture.pull_torque import torque_pull_frame
+    from fauna_nb.model import forward_kinematics
+
+    sk = fauna_nb.horse()
+    n = sk.n_segments
+    rng = np.random.default_rng(0)
+    rot0 = np.zeros((n, 3))
+    rot1 = rot0 + rng.normal(0.0, 0.05, (n, 3))
+    cam = OrthographicCamera(300.0, 400.0, 300.0)
+    w0 = forward_kinematics(sk, (rot0, np.zeros(3)))
+    w1 = forward_kinematics(sk, (rot1, np.zeros(3)))
+    anchors = anchor_points(sk, (rot0, np.zeros(3)), cam.project(w0[:, :3, 3]), cam,
+                            candidates=[f"segment:{s}" for s in sk.names], frame=0)
+    target = cam.project(anchors.world_points(w1))
+    prob = prepare_problem(sk, anchors, cam)
+    weight = np.ones(anchors.n_points)
+    res = []
+    for polish in (np.inf, 0.0):
+        a, t = rot0.copy(), np.zeros(3)
+        _, r = torque_pull_frame(prob, a, t, target, weight, n_iterations=1, tolerance=0.0,
+                                 max_step=0.5, polish=polish)
+        res.append(r)
+    assert res[0] > 0.05
+    assert res[1] < 0.5 * res[0]

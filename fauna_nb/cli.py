@@ -313,7 +313,8 @@ def _run_batch(args) -> int:
         print(f"fauna-nb batch: {c['done']} done, {c['skipped']} skipped (current), "
               f"{c['failed']} failed in {result.seconds:.1f} s; outputs in {args.out}")
     for r in result.failed:
-        print(f"  FAILED {r['id']} (row {r['row']}, {r.get('attempts')} attempts): "
+        print(f"  FAILED {r['id']} ({r.get('where') or 'row ' + str(r['row'])}, "
+              f"{r.get('attempts')} attempts): "
               f"{r['error']}", file=sys.stderr)
     return 1 if result.failed else 0
 

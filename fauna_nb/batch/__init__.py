@@ -11,7 +11,15 @@ See ``docs/batch.md``. Nothing below this layer knows about Dask.
 """
 
 from .cohort import gather_cohort, write_cohort
-from .execute import WORKER_ENV, BatchResult, collect, local_cluster, run_batch, slurm_cluster
+from .execute import (
+    QUIET_CONFIG,
+    WORKER_ENV,
+    BatchResult,
+    collect,
+    local_cluster,
+    run_batch,
+    slurm_cluster,
+)
 from .manifest import SETTINGS, BatchItem, ManifestError, parse_shard, read_manifest, shard_items
 from .pipeline import OUTPUTS, hoof_trajectories, process_item
 from .runner import run_item
@@ -20,6 +28,7 @@ from .store import MARKER, ItemFolder, content_digest
 __all__ = [
     "MARKER",
     "OUTPUTS",
+    "QUIET_CONFIG",
     "SETTINGS",
     "WORKER_ENV",
     "BatchItem",

@@ -26,7 +26,8 @@ from .cohort import gather_cohort, write_cohort
 from .manifest import BatchItem, read_manifest, shard_items
 from .runner import run_item
 
-__all__ = ["BatchResult", "WORKER_ENV", "collect", "local_cluster", "run_batch", "slurm_cluster"]
+__all__ = ["QUIET_CONFIG", "WORKER_ENV", "BatchResult", "collect", "local_cluster", "run_batch",
+           "slurm_cluster"]
 
 #: Environment of workers started here: one BLAS / OpenMP / numba thread each.
 WORKER_ENV = {
@@ -41,6 +42,25 @@ WORKER_ENV = {
 # A worker holds only the task it runs: when it dies, no queued task is counted as
 # "suspicious" (distributed counts every task a dead worker held toward allowed-failures).
 _SCHEDULER_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
+
+#: Dask settings of the clusters started here (scheduler, nannies and workers): less
+#: background work. Distributed's defaults (a statistical profiler sampling every worker
+#: thread every 10 ms, an event-loop tick every 20 ms, system and memory monitors every
+#: 0.1-0.5 s) cost an idle 1-worker cluster about 90 ms of CPU per second on a 2-core
+#: machine, which the items pay whenever the cores are shared; these cut it to about
+#: 12 ms/s (benchmarks/bench_batch.py prints both). Items run for seconds: a profile, a
+#: 20 ms event-loop check or a 0.1 s memory check buys nothing for them. ``quiet=False``
+#: keeps Dask's settings (e.g. to see the dashboard's profile).
+QUIET_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def _cluster_config(quiet: bool) -> dict:
+    return {**(QUIET_CONFIG if quiet else {}), **_SCHEDULER_CONFIG}
 
 
 @dataclass
@@ -100,7 +120,8 @@ def _n_cores() -> int:
         return os.cpu_count() or 1
 
 
-def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwargs):
+def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, quiet: bool = True,
+                  **kwargs):
     """A :class:`distributed.LocalCluster` for batch items.
 
     ``n_workers`` worker processes (default: the cores this process may use),
@@ -109,7 +130,9 @@ def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwa
     and a task may be on ``worker_deaths`` workers that die before it is
     reported as failed. Each worker is given only the task it runs
     (``worker-saturation`` 1), so a worker's death counts against that task
-    alone.
+    alone. The scheduler, nannies and workers do less background work
+    (:data:`QUIET_CONFIG`: no statistical profiler, slower event-loop and
+    monitor ticks) unless ``quiet`` is False.
     """
     import dask
     from distributed import LocalCluster
@@ -121,18 +144,20 @@ def local_cluster(n_workers: int | None = None, *, worker_deaths: int = 3, **kwa
                 silence_logs=logging.ERROR, env=dict(WORKER_ENV),
                 scheduler_kwargs={"allowed_failures": int(worker_deaths)})
     opts.update(kwargs)
-    with dask.config.set(_SCHEDULER_CONFIG):
+    with dask.config.set(_cluster_config(quiet)):
         return LocalCluster(**opts)
 
 
-def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
+def slurm_cluster(*, worker_deaths: int = 3, setup=(), quiet: bool = True, **kwargs):
     """A ``dask_jobqueue.SLURMCluster`` of one-thread workers for batch items.
 
     Each Slurm job is one worker process with one thread (``cores=1,
     processes=1``), its BLAS, OpenMP and numba pools pinned (:data:`WORKER_ENV`
     exported in the job script, after the ``setup`` lines, e.g. activating the
-    environment). Its scheduler (in this process) lets a task outlive
-    ``worker_deaths`` dead workers (e.g. jobs pre-empted or killed for memory).
+    environment), and with ``quiet`` less background work
+    (:data:`QUIET_CONFIG`, exported as ``DASK_...`` variables). Its scheduler
+    (in this process) lets a task outlive ``worker_deaths`` dead workers (e.g.
+    jobs pre-empted or killed for memory).
     Scale it with ``cluster.scale(jobs=N)`` or ``cluster.adapt(maximum_jobs=N)``
     and pass it as ``run_batch(..., scheduler=cluster)``.
 
@@ -141,6 +166,8 @@ def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
     worker_deaths : int
     setup : sequence of str
         Shell lines run before the worker starts.
+    quiet : bool
+        Apply :data:`QUIET_CONFIG` to the scheduler and the workers.
     **kwargs
         Passed to ``SLURMCluster`` (``queue``, ``account``, ``memory``,
         ``walltime``, ``job_extra_directives`` ...; ``memory`` defaults to
@@ -151,11 +178,20 @@ def slurm_cluster(*, worker_deaths: int = 3, setup=(), **kwargs):
 
     opts = dict(cores=1, processes=1, memory="4GB")
     opts.update(kwargs)
-    prologue = list(setup) + [f"export {k}={v}" for k, v in WORKER_ENV.items()]
+    env = dict(WORKER_ENV)
+    if quiet:
+        env.update({_env_name(k): str(v) for k, v in QUIET_CONFIG.items()})
+    prologue = list(setup) + [f"export {k}={v}" for k, v in env.items()]
     opts["job_script_prologue"] = list(opts.get("job_script_prologue") or []) + prologue
-    config = {**_SCHEDULER_CONFIG, "distributed.scheduler.allowed-failures": int(worker_deaths)}
+    config = {**_cluster_config(quiet),
+              "distributed.scheduler.allowed-failures": int(worker_deaths)}
     with dask.config.set(config):
         return SLURMCluster(**opts)
+
+
+def _env_name(key: str) -> str:
+    """Dask's environment variable of a config key (``DASK_A__B_C``)."""
+    return "DASK_" + "__".join(part.upper().replace("-", "_") for part in key.split("."))
 
 
 def _connect(scheduler, workers, worker_deaths):
@@ -187,7 +223,8 @@ def _in_notebook() -> bool:
 
 
 def _lost(item: BatchItem, exc: BaseException) -> dict:
-    return {"id": item.id, "kind": item.kind, "row": item.row, "status": "failed",
+    return {"id": item.id, "kind": item.kind, "row": item.row, "where": item.location,
+            "status": "failed",
             "attempts": None, "error": f"{type(exc).__name__}: {exc}",
             "errors": [{"error": f"{type(exc).__name__}: {exc}"}], "seconds": None}
 
@@ -209,7 +246,7 @@ def _run_local(items, out, *, retries, force, hook, progress) -> list[dict]:
 
 
 def _run_dask(items, out, *, scheduler, workers, worker_deaths, retries, force, hook,
-              progress) -> tuple[list[dict], dict]:
+              progress, warm) -> tuple[list[dict], dict]:
     from distributed import as_completed
 
     client, owned = _connect(scheduler, workers, worker_deaths)
@@ -219,6 +256,12 @@ def _run_dask(items, out, *, scheduler, workers, worker_deaths, retries, force, 
     try:
         info = {"scheduler": client.scheduler.address,
                 "workers": len(client.scheduler_info().get("workers", {}))}
+        if warm:
+            from .warmup import WarmUpPlugin
+
+            t0 = time.perf_counter()
+            client.register_plugin(WarmUpPlugin())
+            info["warm_up_s"] = time.perf_counter() - t0
         futures = {
             client.submit(run_item, it, str(out), retries=retries, force=force, hook=hook,
                           key=(f"fauna-nb-item-{token}", k), pure=False): k
@@ -262,6 +305,7 @@ def run_batch(
     force: bool = False,
     progress: bool = True,
     hook=None,
+    warm_up: bool = True,
 ) -> BatchResult:
     """Run every item of a manifest and gather the cohort table.
 
@@ -295,6 +339,10 @@ def run_batch(
         A tqdm bar (in a notebook, Dask's progress widget).
     hook : callable, optional
         ``hook(item, stage, attempt, folder)`` run inside each item (tests).
+    warm_up : bool
+        Dask: first warm every worker once (imports, numba caches: see
+        :mod:`fauna_nb.batch.warmup`), also workers that join or restart later;
+        ``info["warm_up_s"]`` is the time it took.
 
     Returns
     -------
@@ -323,7 +371,7 @@ def run_batch(
     elif dask:
         results, more = _run_dask(items, out, scheduler=scheduler, workers=workers,
                                   worker_deaths=worker_deaths, retries=retries, force=force,
-                                  hook=hook, progress=progress)
+                                  hook=hook, progress=progress, warm=warm_up)
         info.update(more)
     else:
         results = _run_local(items, out, retries=retries, force=force, hook=hook,

@@ -149,7 +149,7 @@ _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
 
 
 class ManifestError(ValueError):
-    """A manifest is malformed; the message names the file, row and column."""
+    """A manifest is malformed; the message names the file, line and column."""
 
 
 @dataclass(frozen=True)
@@ -182,6 +182,11 @@ class BatchItem:
     meta: dict = field(default_factory=dict)
     manifest: str = ""
 
+    @property
+    def location(self) -> str:
+        """``"<manifest>, line <row>"``: where the item is written (for messages)."""
+        return _where(Path(self.manifest), self.row) if self.manifest else f"line {self.row}"
+
     def settings_hash(self) -> str:
         """SHA-256 of what decides the item's outputs besides its input files."""
         doc = {"kind": self.kind, "settings": self.settings, "pipeline": PIPELINE_VERSION}
@@ -193,7 +198,7 @@ PIPELINE_VERSION = 1
 
 
 def _where(path: Path, row: int, column: str | None = None) -> str:
-    s = f"{path}, row {row}"
+    s = f"{path}, line {row}"
     return s + (f", column {column!r}" if column else "")
 
 
@@ -354,7 +359,7 @@ def _assign_ids(items: list[BatchItem], path: Path) -> list[BatchItem]:
         if new.id in seen:
             raise ManifestError(
                 f"{_where(path, new.row, 'id')}: duplicate item id {new.id!r} "
-                f"(row {seen[new.id]} has it too)"
+                f"(line {seen[new.id]} has it too)"
             )
         seen[new.id] = new.row
         out.append(new)

@@ -46,17 +46,19 @@ def run_item(item, out, *, retries: int = 1, force: bool = False, hook=None) -> 
     Returns
     -------
     dict
-        ``id``, ``kind``, ``row``, ``status`` (``"done"``, ``"skipped"`` or
-        ``"failed"``), ``attempts``, ``seconds``, ``worker`` (host:pid),
+        ``id``, ``kind``, ``row``, ``where`` (manifest file and line),
+        ``status`` (``"done"``, ``"skipped"`` or ``"failed"``), ``attempts``,
+        ``seconds`` (wall time), ``worker`` (host:pid),
         ``path`` (the item's folder), ``cleaned`` (stale temporary folders
         removed), and for failures ``error`` and ``errors`` (one per attempt,
-        with tracebacks); for done items ``residual`` and ``gait`` from the report.
+        with tracebacks); for done items ``residual`` and ``gait`` from the report
+        and ``cpu_seconds`` (CPU time of the thread that ran the item).
     """
     if int(retries) < 0:
         raise ValueError(f"retries must be >= 0, got {retries!r}")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     folder = ItemFolder(out, item.id)
-    res = _base(item)
+    res = {**_base(item), "where": item.location}
     res.update(worker=f"{platform.node()}:{os.getpid()}", path=str(folder.path))
     res["cleaned"] = folder.clean_stale()
     errors = []
@@ -84,7 +86,8 @@ def run_item(item, out, *, retries: int = 1, force: bool = False, hook=None) -> 
                 _write_json(tmp / "report.json", report)
                 folder.commit(tmp, inputs=checksums, settings_hash=sh)
             return {**res, "status": "done", "attempts": attempt,
-                    "seconds": time.perf_counter() - t0, "residual": report["residual"],
+                    "seconds": time.perf_counter() - t0,
+                    "cpu_seconds": time.thread_time() - c0, "residual": report["residual"],
                     "gait": report["gait"], "warnings": report["warnings"]}
         except Exception as exc:  # noqa: BLE001 - reported, never stops the other items
             errors.append({"attempt": attempt, "error": f"{type(exc).__name__}: {exc}",

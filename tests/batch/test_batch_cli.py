@@ -49,7 +49,7 @@ def test_failed_item_gives_exit_status_1(cohort, tmp_path, capsys):
     code = main(["batch", str(manifest), "--out", str(tmp_path / "o"), "--no-dask",
                  "--retries", "0"])
     err = capsys.readouterr().err
-    assert code == 1 and "FAILED bad (row 3, 1 attempts)" in err
+    assert code == 1 and "FAILED bad (" in err and "small.csv, line 3, 1 attempts)" in err
 
 
 def test_bad_manifest_gives_exit_status_2(tmp_path, capsys):
@@ -57,5 +57,5 @@ def test_bad_manifest_gives_exit_status_2(tmp_path, capsys):
     m.write_text("project,method\nnone.fauna,slow\n")
     assert main(["batch", str(m), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "m.csv, row 2, column 'project'" in err and "column 'method'" in err
+    assert "m.csv, line 2, column 'project'" in err and "column 'method'" in err
     assert main(["batch", str(m), "--out", str(tmp_path / "o"), "--shard", "2/2"]) == 2

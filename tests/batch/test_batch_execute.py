@@ -20,11 +20,13 @@ import sys
 from pathlib import Path
 
 import cloudpickle
+import dask
 import pytest
 
 from fauna_nb.batch import MARKER, OUTPUTS, local_cluster, read_manifest, run_batch
 
 pytest.importorskip("distributed")
+from distributed import Client  # noqa: E402
 
 # the hook runs on the workers, which cannot import this test module: send it by value
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -89,6 +91,10 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
     out = tmp_path / "dask"
     cluster = local_cluster(2, worker_deaths=2)
     try:
+        # the workers do less background work (QUIET_CONFIG), and no profiling
+        with Client(cluster, set_as_default=False) as client:
+            seen = client.run(dask.config.get, "distributed.worker.profile.enabled")
+            assert list(seen.values()) == [False, False]
         result = run_batch(items, out, scheduler=cluster, retries=1, hook=KillOnce(marker),
                            progress=False)
         _check_first_run(result, items, out, marker)
@@ -114,6 +120,7 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
 
 def _check_first_run(result, items, out, marker):
     assert result.info["workers"] == 2
+    assert result.info["warm_up_s"] > 0  # every worker was warmed before the items
     by_id = {r["id"]: r for r in result.results}
     # the broken item is reported with its error after 1 + 1 attempts; the others finish
     assert by_id["broken"]["status"] == "failed"
@@ -163,3 +170,6 @@ def test_slurm_cluster_job_script_pins_threads():
     assert script.index("source ~/fauna/bin/activate") < script.index("export OMP_NUM_THREADS=1")
     for k, v in WORKER_ENV.items():
         assert f"export {k}={v}" in script
+    # less background work on the workers (QUIET_CONFIG, as Dask environment variables)
+    assert "export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False" in script
+    assert "export DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s" in script

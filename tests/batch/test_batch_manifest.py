@@ -73,19 +73,19 @@ def test_same_file_twice_gets_row_ids_and_id_column_wins(files):
         ("project,map\np.fauna,a=b\n", 2, "map", "not a setting of project rows"),
     ],
 )
-def test_errors_name_file_row_and_column(files, text, row, column, words):
+def test_errors_name_file_line_and_column(files, text, row, column, words):
     m = _write(files / "bad.csv", text)
     with pytest.raises(ManifestError) as info:
         read_manifest(m)
     msg = str(info.value)
-    assert "bad.csv" in msg and f"row {row}" in msg and f"column {column!r}" in msg, msg
+    assert "bad.csv" in msg and f"line {row}" in msg and f"column {column!r}" in msg, msg
     assert words in msg, msg
 
 
 def test_every_bad_row_is_reported(files):
     m = _write(files / "bad.csv", "project,method\np.fauna,x\np.fauna,torque\np.fauna,y\n")
     msg = str(pytest.raises(ManifestError, read_manifest, m).value)
-    assert "row 2" in msg and "row 4" in msg and "row 3" not in msg
+    assert "line 2" in msg and "line 4" in msg and "line 3" not in msg
 
 
 @pytest.mark.parametrize("text, words", [

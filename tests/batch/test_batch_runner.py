@@ -111,6 +111,8 @@ def test_failing_item_leaves_previous_outputs_and_no_temp(cohort, tmp_path):
     res = run_item(item, out, retries=2, force=True, hook=boom)
     assert res["status"] == "failed" and res["attempts"] == 3 and calls == [1, 2, 3]
     assert "RuntimeError: disk full" in res["error"]
+    # where it is: the manifest file and the item's line (the header is line 1)
+    assert res["where"] == f"{cohort / 'manifest.csv'}, line 2" == item.location
     assert (out / "items" / item.id / MARKER).read_text() == marker  # old outputs kept
     assert [p.name for p in (out / "items").iterdir()] == [item.id]
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shlex
 import sys
 import time
 import uuid
@@ -46,12 +47,19 @@ _SCHEDULER_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
 #: Dask settings of the clusters started here (scheduler, nannies and workers): less
 #: background work. Distributed's defaults (a statistical profiler sampling every worker
 #: thread every 10 ms, an event-loop tick every 20 ms, system and memory monitors every
-#: 0.1-0.5 s) cost an idle 1-worker cluster about 90 ms of CPU per second on a 2-core
+#: 0.1-0.5 s) cost an idle 1-worker cluster about 94 ms of CPU per second on a 2-core
 #: machine, which the items pay whenever the cores are shared; these cut it to about
-#: 12 ms/s (benchmarks/bench_batch.py prints both). Items run for seconds: a profile, a
+#: 10 ms/s (benchmarks/bench_batch.py prints both). Items run for seconds: a profile, a
 #: 20 ms event-loop check or a 0.1 s memory check buys nothing for them. ``quiet=False``
 #: keeps Dask's settings (e.g. to see the dashboard's profile).
+#: Also: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which turns
+#: off glibc's adaptive mmap threshold, so every array above 128 kB is mmapped and its
+#: pages faulted in again on each allocation (20x slower allocation-heavy numpy code in a
+#: test loop of 0.7 MB arrays); the items' own CPU time was 11-13 % above the plain loop's
+#: with it. The workers made here keep glibc's default (only the thread pins).
 QUIET_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                            "OPENBLAS_NUM_THREADS": 1},
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
@@ -155,7 +163,8 @@ def slurm_cluster(*, worker_deaths: int = 3, setup=(), quiet: bool = True, **kwa
     processes=1``), its BLAS, OpenMP and numba pools pinned (:data:`WORKER_ENV`
     exported in the job script, after the ``setup`` lines, e.g. activating the
     environment), and with ``quiet`` less background work
-    (:data:`QUIET_CONFIG`, exported as ``DASK_...`` variables). Its scheduler
+    (:data:`QUIET_CONFIG` but the nanny's environment, exported as ``DASK_...``
+    variables). Its scheduler
     (in this process) lets a task outlive ``worker_deaths`` dead workers (e.g.
     jobs pre-empted or killed for memory).
     Scale it with ``cluster.scale(jobs=N)`` or ``cluster.adapt(maximum_jobs=N)``
@@ -180,8 +189,11 @@ def slurm_cluster(*, worker_deaths: int = 3, setup=(), quiet: bool = True, **kwa
     opts.update(kwargs)
     env = dict(WORKER_ENV)
     if quiet:
-        env.update({_env_name(k): str(v) for k, v in QUIET_CONFIG.items()})
-    prologue = list(setup) + [f"export {k}={v}" for k, v in env.items()]
+        # (not the nanny's pre-spawn environment: Dask merges a dict from the environment
+        # into its default, so MALLOC_TRIM_THRESHOLD_ cannot be removed this way)
+        env.update({_env_name(k): str(v) for k, v in QUIET_CONFIG.items()
+                    if not isinstance(v, dict)})
+    prologue = list(setup) + [f"export {k}={shlex.quote(v)}" for k, v in env.items()]
     opts["job_script_prologue"] = list(opts.get("job_script_prologue") or []) + prologue
     config = {**_cluster_config(quiet),
               "distributed.scheduler.allowed-failures": int(worker_deaths)}

@@ -95,6 +95,10 @@ def test_two_worker_cluster_failure_and_killed_worker(cohort, tmp_path):
         with Client(cluster, set_as_default=False) as client:
             seen = client.run(dask.config.get, "distributed.worker.profile.enabled")
             assert list(seen.values()) == [False, False]
+            # glibc's adaptive malloc (no MALLOC_TRIM_THRESHOLD_), threads pinned
+            env = client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                      os.environ.get("OMP_NUM_THREADS")))
+            assert list(env.values()) == [(None, "1"), (None, "1")]
         result = run_batch(items, out, scheduler=cluster, retries=1, hook=KillOnce(marker),
                            progress=False)
         _check_first_run(result, items, out, marker)

@@ -23,6 +23,7 @@ from fauna_nb.model.skeleton import Skeleton
 
 from ._kernels import OUT, PLANE, TRANSLATE, XAXIS
 from .anchors import Anchors
+from .branches import bone_depths, branch_segments, choose_branches, predicted_depths
 from .camera import OrthographicCamera, PerspectiveCamera
 from .camera_motion import remove_camera_motion, world_motion_from_tracks
 from .occlusion import hidden_anchors
@@ -59,6 +60,9 @@ class PullResult:
         Reference -> frame image similarity of the world, when world anchors exist.
     method : str
     settings : PullSettings
+    branch_flips : ndarray of int, shape (n_frames,) or None
+        Bones whose depth branch :mod:`fauna_nb.capture.branches` reflected, per frame
+        (with ``settings.branches``).
     """
 
     motion: Motion
@@ -70,6 +74,7 @@ class PullResult:
     camera_motion: np.ndarray | None
     method: str
     settings: PullSettings
+    branch_flips: np.ndarray | None = None
 
 
 def _camera_vector(camera) -> np.ndarray:
@@ -280,11 +285,17 @@ def _size_scale(skeleton, motion_init, anchors, sub, camera, frames) -> float:
 
 
 def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t, target,
-               weight, size_scale, rot, trans):
-    """One frame of the optimisation pull (in place); returns (iterations, cost)."""
+               weight, size_scale, rot, trans, pred=None):
+    """One frame of the optimisation pull (in place); returns (iterations, cost).
+
+    ``pred`` (angles, root translation): the frame's prediction, the centre of the temporal
+    regulariser with ``warm_start="predict"`` (default: the start pose ``angles, root_t``).
+    """
     key = problem.params_of(motion_init.rotations[f], motion_init.root_translation[f])
+    if pred is None:
+        pred = (angles, root_t)
     if settings.warm_start == "predict" and prev >= 0:
-        theta_prev = problem.params_of(angles, root_t)  # the prediction
+        theta_prev = problem.params_of(*pred)  # the prediction
     elif prev >= 0:
         theta_prev = problem.params_of(rot[prev], trans[prev])
     else:
@@ -292,7 +303,9 @@ def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t
     qblk = None
     if settings.out_of_plane_weight > 0 or settings.in_plane_weight > 0:
         qblk = np.zeros((skeleton.n_segments, 3, 3))
-        temporal_blocks(problem.rest, problem.parents, problem.axes, angles, root_t,
+        temporal_blocks(problem.rest, problem.parents, problem.axes,
+                        np.ascontiguousarray(pred[0], dtype=float),
+                        np.ascontiguousarray(pred[1], dtype=float),
                         problem.world, problem.seg_par_ptr, problem.seg_par_idx,
                         problem.par_k, settings.out_of_plane_weight * size_scale,
                         settings.in_plane_weight * size_scale, qblk)
@@ -301,6 +314,21 @@ def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t
                           damping=settings.damping, smoothness=settings.smoothness,
                           prior=settings.prior, tolerance=settings.lsq_tolerance,
                           temporal=qblk)
+
+
+def _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight) -> float:
+    """Mean pixel distance of the weighted vertices to their targets."""
+    world = forward_kinematics(skeleton, (angles, root_t))
+    q = problem.camera.project(anchors.world_points(world)[sub])
+    r = np.linalg.norm(q - target, axis=1)
+    return float((r * weight).sum() / max(weight.sum(), 1e-12))
+
+
+def _pixels_per_unit(camera) -> float:
+    """Image scale at the world origin, pixels per model unit."""
+    if isinstance(camera, OrthographicCamera):
+        return float(camera.scale)
+    return float(camera.focal / camera.distance)
 
 
 def _wrapped(d: np.ndarray) -> np.ndarray:
@@ -331,6 +359,51 @@ def _root_shift(problem, skeleton, anchors, sub, angles, root_t, target, visible
     shift = camera.unproject(centre + d, z) - camera.unproject(centre, z)
     shift[2] = 0.0
     return shift
+
+
+def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init, f, prev,
+                 angles, root_t, target, weight, size_scale, rot, trans, pred) -> int:
+    """Solve one frame in place with ``method`` from the start ``angles, root_t``;
+    returns the iterations (sweeps plus LM iterations)."""
+    if method != "torque":
+        it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t,
+                           target, weight, size_scale, rot, trans, pred)
+        return int(it)
+    it, res_t = torque_pull_frame(problem, angles, root_t, target, weight,
+                                  n_iterations=settings.n_iterations,
+                                  tolerance=settings.tolerance,
+                                  max_step=settings.max_step,
+                                  relaxation=settings.relaxation)
+    cost_t = np.inf
+    if settings.polish:
+        # converge the sweeps' end point to the regularised optimum (a continuous function
+        # of the input; the sweeps stop wherever the residual change falls below tolerance)
+        it2, cost_t = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles,
+                                 root_t, target, weight, size_scale, rot, trans, pred)
+        it += it2
+        res_t = _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight)
+    if res_t > settings.rescue_residual:
+        # stuck (a chain folded into a local minimum): a joint solve from the prediction,
+        # kept when it is better (lower regularised cost when polished, else lower residual)
+        a2, t2 = pred[0].copy(), pred[1].copy()
+        it2, cost2 = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, a2, t2,
+                                target, weight, size_scale, rot, trans, pred)
+        it += it2
+        better = cost2 < cost_t if settings.polish else (
+            _mean_residual(problem, skeleton, anchors, sub, a2, t2, target, weight) < res_t)
+        if better:
+            angles[:] = a2
+            root_t[:] = t2
+    return int(it)
+
+
+def _violation(table):
+    """Joint-limit violation size of a pose (0 inside), from a limit table."""
+
+    def v(angles):
+        return float(np.abs(table.project(angles[None])[0] - angles).sum())
+
+    return v
 
 
 def pull(
@@ -438,6 +511,10 @@ def pull(
     finite = np.all(np.isfinite(subject_tracks), axis=2)
     table = _limit_table(skeleton) if settings.enforce_limits else None
     size_scale = _size_scale(skeleton, motion_init, anchors, sub, camera, frames)
+    branch_segs = branch_segments(skeleton, problem.adjust)
+    # bones shallower than 1 px (at the camera's scale) have coinciding branches
+    min_depth = 1.0 / _pixels_per_unit(camera)
+    flips = np.zeros(n_frames, dtype=np.int64)
     for f in frames:
         f = int(f)
         angles = rot[f].copy()
@@ -468,28 +545,28 @@ def pull(
             w &= ~h
         weight = w.astype(float)
         target = np.where(w[:, None], subject_tracks[f], 0.0)
-        if method == "torque":
-            pred_a, pred_t = angles.copy(), root_t.copy()
-            it, res_t = torque_pull_frame(problem, angles, root_t, target, weight,
-                                          n_iterations=settings.n_iterations,
-                                          tolerance=settings.tolerance,
-                                          max_step=settings.max_step,
-                                          relaxation=settings.relaxation)
-            if res_t > settings.rescue_residual:
-                # stuck (a chain folded into a local minimum): a joint solve from the
-                # prediction, kept when it fits better
-                a2, t2 = pred_a, pred_t
-                it2, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, a2, t2,
-                                    target, weight, size_scale, rot, trans)
-                fk2 = forward_kinematics(skeleton, (a2, t2))
-                q = camera.project(anchors.world_points(fk2)[sub])
-                r2 = np.linalg.norm(q - target, axis=1)
-                res2 = float((r2 * weight).sum() / max(weight.sum(), 1e-12))
-                if res2 < res_t:
-                    angles, root_t, it = a2, t2, it + it2
-        else:
-            it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles,
-                               root_t, target, weight, size_scale, rot, trans)
+        pred = (angles.copy(), root_t.copy())
+
+        def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred):
+            return _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
+                                f, prev, a_, t_, target, weight, size_scale, rot, trans, pred)
+
+        it = solve(angles, root_t)
+        if settings.branches and prev >= 0 and len(branch_segs):
+            prev2 = 2 * prev - f
+            d1 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev], trans[prev])))
+            d2 = None
+            if 0 <= prev2 < n_frames and done[prev2]:
+                d2 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev2], trans[prev2])))
+            angles, root_t, choice = choose_branches(
+                skeleton, angles, root_t, predicted_depths(d1, d2), branch_segs, solve,
+                lambda a_, t_, target=target, weight=weight: _mean_residual(
+                    problem, skeleton, anchors, sub, a_, t_, target, weight),
+                limit_violation=None if table is None else _violation(table),
+                min_depth=min_depth)
+            it += choice.iterations
+            if choice.flipped:
+                flips[f] = len(choice.flipped)
         if table is not None:  # reach cones (ranges are already clipped in the kernels)
             angles = table.project(angles[None])[0]
         rot[f] = angles
@@ -525,4 +602,5 @@ def pull(
         camera_motion=camera_motion,
         method=method,
         settings=settings,
+        branch_flips=flips if settings.branches else None,
     )

@@ -119,6 +119,28 @@ class PullSettings:
     occlusion_exclude : {"self", "adjacent"}
         Volumes that cannot hide a vertex: its own segment's, or also its
         parent's and children's (which overlap at the joints).
+    velocity_gain : float
+        ``warm_start="predict"``: fraction of the previous frames' pose velocity
+        added to the prediction.
+    out_of_plane_weight, in_plane_weight : float
+        Optimisation pull: temporal regulariser toward the prediction, pixels per
+        radian of world rotation out of / in the image plane (for a subject 400 px
+        in size; scaled with it).
+    rescue_residual : float
+        Torque pull: a frame ending above this mean residual (px) is also solved
+        by the optimisation pull from the prediction; the better one is kept.
+    polish : bool
+        Torque pull: finish every frame with the optimisation pull from the sweeps'
+        end point, so that the result is the regularised optimum (converged to
+        ``lsq_tolerance``) rather than wherever the sweeps stopped: a tiny change
+        of the input then gives a tiny change of the output.
+    branches : bool
+        Depth-branch disambiguation after each frame's solve
+        (:mod:`fauna_nb.capture.branches`): bones whose depth has the sign opposite
+        to the constant-velocity prediction from the two previous pulled frames are
+        mirrored and the frame re-solved; kept when it fits as well and is more
+        continuous. Needs a previous pulled frame (not used in key frames' neighbours
+        with ``warm_start="keyframe"``, which has none).
     """
 
     adjust: tuple = ("plane", "out")
@@ -145,6 +167,8 @@ class PullSettings:
     out_of_plane_weight: float = 0.0
     in_plane_weight: float = 0.0
     rescue_residual: float = float("inf")
+    polish: bool = False
+    branches: bool = False
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -220,6 +244,8 @@ class PullSettings:
             "out_of_plane_weight": float(self.out_of_plane_weight),
             "in_plane_weight": float(self.in_plane_weight),
             "rescue_residual": float(self.rescue_residual),
+            "polish": bool(self.polish),
+            "branches": bool(self.branches),
         }
         return meta, {}
 

@@ -110,6 +110,10 @@ def _add_pull(sub) -> None:
     p.add_argument("--tolerance", type=float,
                    help="convergence tolerance (torque: mean residual change in px, default "
                         "1e-4; lsq: relative cost decrease, default 1e-7)")
+    p.add_argument("--no-branches", dest="branches", action="store_false",
+                   help="no depth-branch disambiguation (by default a bone whose depth "
+                        "turns against the motion of the previous frames is mirrored and "
+                        "the frame re-solved, kept when it fits as well)")
     p.add_argument("--out", required=True, help="output BVH file")
     p.set_defaults(func=_run_pull)
 
@@ -199,7 +203,7 @@ def _run_pull(args) -> int:
         out = pull_keypoints(skeleton, pose, tracks.points, camera, bodyparts=tracks.bodyparts,
                              anchor_frame=a, mapping=dict(args.map), method=args.method, fps=fps,
                              keyframes=keyframes, iterations=args.iterations,
-                             tolerance=args.tolerance)
+                             tolerance=args.tolerance, branches=args.branches)
     except ValueError as exc:
         raise SystemExit(f"fauna-nb pull: {exc}") from None
     dt = time.perf_counter() - t0

@@ -85,12 +85,15 @@ def match_bodyparts(skeleton: Skeleton, bodyparts: Sequence[str],
 
 def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
                               iterations: int | None = None,
-                              tolerance: float | None = None) -> PullSettings:
+                              tolerance: float | None = None,
+                              branches: bool = True) -> PullSettings:
     """Settings for pulling through keypoints from one (or a few) anchor frames.
 
     The pose is predicted from the previous frames (``warm_start="predict"``),
-    zero-length leaves (BVH end sites, no rotation channels) are frozen, and
-    both methods iterate to a tolerance with a generous cap.
+    zero-length leaves (BVH end sites, no rotation channels) are frozen,
+    both methods iterate to a tolerance with a generous cap, torque frames are
+    finished by the optimisation pull (``polish``) and depth branches are
+    disambiguated (``branches``, :mod:`fauna_nb.capture.branches`).
     """
     leaves = {
         s.name: () for i, s in enumerate(skeleton.segments)
@@ -99,7 +102,7 @@ def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
     kw = {"warm_start": "predict", "segment_adjust": leaves,
           "n_iterations": 300, "lsq_iterations": 100, "velocity_gain": 0.0,
           "out_of_plane_weight": 0.5, "in_plane_weight": 0.5,
-          "rescue_residual": 1.0, "polish": True, "branches": True}
+          "rescue_residual": 1.0, "polish": True, "branches": bool(branches)}
     if iterations is not None:
         kw["n_iterations" if method == "torque" else "lsq_iterations"] = int(iterations)
     if tolerance is not None:
@@ -122,6 +125,7 @@ def pull_keypoints(
     settings: PullSettings | None = None,
     iterations: int | None = None,
     tolerance: float | None = None,
+    branches: bool = True,
 ) -> KeypointPull:
     """Pull a skeleton through 2D keypoint tracks from one anchor frame.
 
@@ -147,6 +151,8 @@ def pull_keypoints(
         Default :func:`default_keypoint_settings`.
     iterations, tolerance : optional
         Override the method's iteration cap and tolerance.
+    branches : bool
+        Depth-branch disambiguation (default on; ignored with ``settings``).
 
     Returns
     -------
@@ -174,7 +180,7 @@ def pull_keypoints(
     pts[:, absent] = np.nan  # vertices absent in the anchor frame must never pull
     if settings is None:
         settings = default_keypoint_settings(skeleton, method, iterations=iterations,
-                                             tolerance=tolerance)
+                                             tolerance=tolerance, branches=branches)
     rot = np.repeat(np.asarray(rot0, dtype=float)[None], n_frames, axis=0)
     trans = np.repeat(np.asarray(t0, dtype=float)[None], n_frames, axis=0)
     fixed = {a}

@@ -512,8 +512,7 @@ def pull(
     table = _limit_table(skeleton) if settings.enforce_limits else None
     size_scale = _size_scale(skeleton, motion_init, anchors, sub, camera, frames)
     branch_segs = branch_segments(skeleton, problem.adjust)
-    # bones shallower than 1 px (at the camera's scale) have coinciding branches
-    min_depth = 1.0 / _pixels_per_unit(camera)
+    min_depth = settings.branch_min_depth / _pixels_per_unit(camera)
     flips = np.zeros(n_frames, dtype=np.int64)
     for f in frames:
         f = int(f)

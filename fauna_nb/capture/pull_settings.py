@@ -139,8 +139,11 @@ class PullSettings:
         (:mod:`fauna_nb.capture.branches`): bones whose depth has the sign opposite
         to the constant-velocity prediction from the two previous pulled frames are
         mirrored and the frame re-solved; kept when it fits as well and is more
-        continuous. Needs a previous pulled frame (not used in key frames' neighbours
-        with ``warm_start="keyframe"``, which has none).
+        continuous. Needs a previous pulled frame.
+    branch_min_depth : float
+        Bones whose depth, or predicted depth, is smaller than this many pixels (at the
+        camera's scale) are not tested: their branches nearly coincide, and with noisy
+        keypoints the sign of a shallow bone's depth is noise.
     """
 
     adjust: tuple = ("plane", "out")
@@ -169,6 +172,7 @@ class PullSettings:
     rescue_residual: float = float("inf")
     polish: bool = False
     branches: bool = False
+    branch_min_depth: float = 3.0
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -184,7 +188,8 @@ class PullSettings:
         if not (np.isfinite(self.relaxation) and 0 < self.relaxation < 2):
             raise ValueError(f"relaxation must lie in (0, 2), got {self.relaxation!r}")
         for name in ("tolerance", "max_step", "damping", "smoothness", "prior", "lsq_tolerance",
-                     "velocity_gain", "out_of_plane_weight", "in_plane_weight"):
+                     "velocity_gain", "out_of_plane_weight", "in_plane_weight",
+                     "branch_min_depth"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -246,6 +251,7 @@ class PullSettings:
             "rescue_residual": float(self.rescue_residual),
             "polish": bool(self.polish),
             "branches": bool(self.branches),
+            "branch_min_depth": float(self.branch_min_depth),
         }
         return meta, {}
 

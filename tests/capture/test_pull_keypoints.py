@@ -79,14 +79,26 @@ def test_gallop_forward_travel_is_carried():
     assert np.nanmax(out.result.residuals[1:]) < 1.0
 
 
-def test_tiny_input_change_gives_tiny_output_change():
-    """lsq (the default) only: the torque pull is not robust yet (see docs/pull.md)."""
-    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20)
-    for method in ("lsq",):
-        a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
-        b = pull_keypoints(sk, m.pose(0), xy + 1e-4, cam, bodyparts=sk.names, method=method)
-        ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
-        assert abs(ea - eb) < 0.05, (method, ea, eb)
+@pytest.mark.parametrize("take, n, method", [
+    ("cmu_12_01_walk.bvh", 20, "lsq"),
+    ("cmu_12_01_walk.bvh", 20, "torque"),
+    ("gallop", 20, "lsq"),
+])
+def test_tiny_input_change_gives_tiny_output_change(take, n, method):
+    """Keypoints moved by up to 1e-4 px (anchor frame exact): every joint moves by less than
+    0.05 % of the height, and so does the 3D error. (The torque pull on the gallop does not
+    meet this yet: its sweeps end at start-dependent points of the horse's nearly flat
+    spine directions, which the polish does not remove; see docs/pull.md.)"""
+    sk, m, jp, height, cam, xy = _scene(take, n=n)
+    xy2 = xy + np.random.default_rng(3).uniform(-1e-4, 1e-4, xy.shape)
+    xy2[0] = xy[0]
+    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
+    b = pull_keypoints(sk, m.pose(0), xy2, cam, bodyparts=sk.names, method=method)
+    pa = forward_kinematics(sk, a.motion)[:, :, :3, 3]
+    pb = forward_kinematics(sk, b.motion)[:, :, :3, 3]
+    moved = np.linalg.norm(pa - pb, axis=-1).max() / height * 100
+    ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
+    assert moved < 0.05 and abs(ea - eb) < 0.05, (take, method, moved, ea, eb)
 
 
 def test_keyframes_are_held_and_errors():

@@ -37,6 +37,7 @@ from fauna_nb.model.skeleton import Skeleton
 
 __all__ = [
     "BranchChoice",
+    "align_to_prediction",
     "bone_depths",
     "branch_segments",
     "choose_branches",
@@ -186,6 +187,34 @@ def reflect_subtree(skeleton: Skeleton, angles: np.ndarray, root_t: np.ndarray, 
     return out
 
 
+def align_to_prediction(skeleton: Skeleton, angles: np.ndarray, root_t: np.ndarray,
+                        pred_depth: np.ndarray, segments: np.ndarray, *,
+                        min_depth: float = 0.0) -> tuple[np.ndarray, tuple]:
+    """Reflect, proximal to distal, the subtrees of the bones whose depth has the sign
+    opposite to the predicted one (both larger than ``min_depth`` in size).
+
+    Used on the prediction before a frame is solved (so that a bone crossing the image
+    plane starts on the far side instead of bouncing back) and by :func:`choose_branches`.
+
+    Returns
+    -------
+    (angles, reflected) : ndarray (n_segments, 3) (a copy), tuple of int
+    """
+    a = np.asarray(angles, dtype=float).copy()
+    t = np.asarray(root_t, dtype=float)
+    pred = np.asarray(pred_depth, dtype=float)
+    world = forward_kinematics(skeleton, (a, t))
+    done = []
+    for s in np.asarray(segments, dtype=np.int64):
+        s = int(s)
+        d = float(skeleton.lengths[s] * world[s, 2, 2])
+        if d * pred[s] < 0 and abs(d) > min_depth and abs(pred[s]) > min_depth:
+            a = reflect_subtree(skeleton, a, t, s, world)
+            world = forward_kinematics(skeleton, (a, t))
+            done.append(s)
+    return a, tuple(done)
+
+
 def _depth_cost(d: np.ndarray, pred: np.ndarray, segs: np.ndarray) -> float:
     return float(np.sum((d[segs] - pred[segs]) ** 2))
 
@@ -244,17 +273,8 @@ def choose_branches(
     t0 = np.asarray(root_t, dtype=float).copy()
     pred = np.asarray(pred_depth, dtype=float)
     segs = np.asarray(segments, dtype=np.int64)
-    world = forward_kinematics(skeleton, (a0, t0))
-    d0 = bone_depths(skeleton, world)
-    a = a0
-    tried = []
-    for s in segs:
-        s = int(s)
-        d = float(skeleton.lengths[s] * world[s, 2, 2])
-        if d * pred[s] < 0 and abs(d) > min_depth and abs(pred[s]) > min_depth:
-            a = reflect_subtree(skeleton, a, t0, s, world)
-            world = forward_kinematics(skeleton, (a, t0))
-            tried.append(s)
+    d0 = bone_depths(skeleton, forward_kinematics(skeleton, (a0, t0)))
+    a, tried = align_to_prediction(skeleton, a0, t0, pred, segs, min_depth=min_depth)
     if not tried:
         return a0, t0, BranchChoice((), (), 0)
     a1, t1 = a.copy(), t0.copy()

@@ -23,7 +23,13 @@ from fauna_nb.model.skeleton import Skeleton
 
 from ._kernels import OUT, PLANE, TRANSLATE, XAXIS
 from .anchors import Anchors
-from .branches import bone_depths, branch_segments, choose_branches, predicted_depths
+from .branches import (
+    align_to_prediction,
+    bone_depths,
+    branch_segments,
+    choose_branches,
+    predicted_depths,
+)
 from .camera import OrthographicCamera, PerspectiveCamera
 from .camera_motion import remove_camera_motion, world_motion_from_tracks
 from .occlusion import hidden_anchors
@@ -544,6 +550,16 @@ def pull(
             w &= ~h
         weight = w.astype(float)
         target = np.where(w[:, None], subject_tracks[f], 0.0)
+        pred_depth = None
+        if settings.branches and prev >= 0 and len(branch_segs):
+            prev2 = 2 * prev - f
+            d1 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev], trans[prev])))
+            d2 = None
+            if 0 <= prev2 < n_frames and done[prev2]:
+                d2 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev2], trans[prev2])))
+            pred_depth = predicted_depths(d1, d2)
+            # start a bone that is crossing the image plane on the far side
+            angles, _ = align_to_prediction(skeleton, angles, root_t, pred_depth, branch_segs)
         pred = (angles.copy(), root_t.copy())
 
         def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred):
@@ -551,14 +567,9 @@ def pull(
                                 f, prev, a_, t_, target, weight, size_scale, rot, trans, pred)
 
         it = solve(angles, root_t)
-        if settings.branches and prev >= 0 and len(branch_segs):
-            prev2 = 2 * prev - f
-            d1 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev], trans[prev])))
-            d2 = None
-            if 0 <= prev2 < n_frames and done[prev2]:
-                d2 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev2], trans[prev2])))
+        if pred_depth is not None:
             angles, root_t, choice = choose_branches(
-                skeleton, angles, root_t, predicted_depths(d1, d2), branch_segs, solve,
+                skeleton, angles, root_t, pred_depth, branch_segs, solve,
                 lambda a_, t_, target=target, weight=weight: _mean_residual(
                     problem, skeleton, anchors, sub, a_, t_, target, weight),
                 limit_violation=None if table is None else _violation(table),

@@ -67,8 +67,8 @@ class PullResult:
     method : str
     settings : PullSettings
     branch_flips : ndarray of int, shape (n_frames,) or None
-        Bones whose depth branch :mod:`fauna_nb.capture.branches` reflected, per frame
-        (with ``settings.branches``).
+        Bones whose depth branch :mod:`fauna_nb.capture.branches` reflected, per frame,
+        in the prediction before the solve or after it (with ``settings.branches``).
     """
 
     motion: Motion
@@ -559,7 +559,9 @@ def pull(
                 d2 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev2], trans[prev2])))
             pred_depth = predicted_depths(d1, d2)
             # start a bone that is crossing the image plane on the far side
-            angles, _ = align_to_prediction(skeleton, angles, root_t, pred_depth, branch_segs)
+            angles, aligned = align_to_prediction(skeleton, angles, root_t, pred_depth,
+                                                  branch_segs)
+            flips[f] = len(aligned)
         pred = (angles.copy(), root_t.copy())
 
         def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred):
@@ -575,8 +577,7 @@ def pull(
                 limit_violation=None if table is None else _violation(table),
                 min_depth=min_depth)
             it += choice.iterations
-            if choice.flipped:
-                flips[f] = len(choice.flipped)
+            flips[f] += len(choice.flipped)
         if table is not None:  # reach cones (ranges are already clipped in the kernels)
             angles = table.project(angles[None])[0]
         rot[f] = angles

@@ -7,6 +7,7 @@ import pytest
 
 from fauna_nb.capture import Anchors, OrthographicCamera, PullSettings, pull
 from fauna_nb.capture.branches import (
+    align_to_prediction,
     bone_depths,
     branch_segments,
     choose_branches,
@@ -101,6 +102,10 @@ def test_wrong_branch_is_corrected_and_right_branch_kept():
     # the right branch: nothing is tried, the pose is returned unchanged
     a, t, choice = choose_branches(sk, true_a, tr, pred, segs, solve, residual)
     assert choice.tried == () and np.array_equal(a, true_a) and len(calls) == 1
+    # the same reflection on a prediction, before a solve; shallow bones are left alone
+    aligned, done = align_to_prediction(sk, wrong, tr, pred, segs)
+    assert done == (1,) and np.allclose(aligned, true_a)
+    assert align_to_prediction(sk, wrong, tr, pred, segs, min_depth=1.0)[1] == ()
     # a branch that fits worse (here: a limit violation) is refused
     a, t, choice = choose_branches(sk, wrong, tr, pred, segs, solve, residual,
                                    limit_violation=lambda ang: float(ang[1, 0] > 0))

@@ -77,7 +77,8 @@ class BranchChoice:
 
 
 def branch_segments(skeleton: Skeleton, adjustable: np.ndarray | None = None) -> np.ndarray:
-    """Segments with a mirror branch: non-root, of positive length, adjustable.
+    """Segments with a mirror branch: non-root, of positive length, adjustable, and with
+    a subtree that is a simple chain (a limb: no branching below).
 
     Parameters
     ----------
@@ -93,6 +94,15 @@ def branch_segments(skeleton: Skeleton, adjustable: np.ndarray | None = None) ->
     n = skeleton.n_segments
     ok = np.asarray(skeleton.lengths, dtype=float) > 0
     ok[0] = False
+    # limbs only: a segment whose subtree is a simple chain (the mirror of a branching
+    # subtree, e.g. a spine carrying the shoulders, does not keep the image of the branches)
+    parents = np.asarray(skeleton.parents)
+    n_children = np.bincount(parents[parents >= 0], minlength=n)
+    simple = n_children <= 1
+    for i in range(n - 1, 0, -1):  # children after parents: fold the subtree up
+        if not simple[i]:
+            simple[parents[i]] = False
+    ok &= simple
     if adjustable is not None:
         ok &= np.asarray(adjustable).reshape(n) != 0
     return np.flatnonzero(ok).astype(np.int64)

@@ -38,8 +38,8 @@ from ._kernels import (
 
 __all__ = ["lsq_pull_frame", "lsq_residuals_and_jacobian", "temporal_blocks"]
 
-#: default absolute stopping gain of :func:`lsq_pull_frame`, px^2 per vertex
-ABS_TOLERANCE = 1e-5
+#: default absolute stopping gain of :func:`lsq_pull_frame`, px^2 per vertex (0: off)
+ABS_TOLERANCE = 0.0
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)

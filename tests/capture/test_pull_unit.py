@@ -159,10 +159,10 @@ def test_lsq_matches_scipy_least_squares():
     # converged to the optimum (abs_tolerance=0: only the relative tolerance stops it)
     _, cost = lsq_pull_frame(prob, a, t, tracks[1], weight, key, key, n_iterations=50,
                              damping=1e-3, smoothness=0.0, prior=0.1, abs_tolerance=0.0)
-    # the default absolute stop ends earlier, within a small fraction of the optimum
+    # an absolute stop ends earlier, within a small fraction of the optimum
     a2, t2 = init.rotations[1].copy(), init.root_translation[1].copy()
     _, cost2 = lsq_pull_frame(prob, a2, t2, tracks[1], weight, key, key, n_iterations=50,
-                              damping=1e-3, smoothness=0.0, prior=0.1)
+                              damping=1e-3, smoothness=0.0, prior=0.1, abs_tolerance=1e-5)
     assert cost <= cost2 <= cost + 1e-3 * anchors.n_points
 
     def fun(theta):

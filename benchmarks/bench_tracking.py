@@ -30,6 +30,12 @@ Methods, in the same run:
   boundary as the edge image (:class:`fauna_nb.contours.silhouette.SilhouetteEdges`);
   note that the truth outline is an Otsu outline too, so this row is
   favoured by construction;
+* ``fauna_nb + leg refinement``: the same, then
+  :func:`fauna_nb.contours.legs.refine_chains` re-places the four leg chains
+  (elbow/stifle anchor, knee/hock, fetlock, hoof) in every frame between key
+  frames where the tracker is unsure (NCC with both key frames' patches,
+  depth in the Otsu silhouette, bone lengths; a Viterbi pass per leg; on the
+  stand-in the silhouette is :func:`fauna_nb.contours.silhouette.foreground_mask`);
 * ``linear interpolation``: of the key frames, in distinct-pose index;
 * ``OpenCV LK``: plain ``cv2.calcOpticalFlowPyrLK`` (its defaults: 21 px
   window, 3 levels) forward from each key frame through the distinct pictures.
@@ -77,8 +83,9 @@ from fauna_nb.contours import ContourTrack  # noqa: E402
 from fauna_nb.contours.contour import resample, self_crossings  # noqa: E402
 from fauna_nb.contours.keyframes import track_between_keys  # noqa: E402
 from fauna_nb.contours.keypoints import KeypointTrack  # noqa: E402
+from fauna_nb.contours.legs import refine_chains  # noqa: E402
 from fauna_nb.contours.quality import TrackingQualityWarning  # noqa: E402
-from fauna_nb.contours.silhouette import SilhouetteEdges  # noqa: E402
+from fauna_nb.contours.silhouette import SilhouetteEdges, foreground_mask  # noqa: E402
 from fauna_nb.io.dlc import read_dlc  # noqa: E402
 from fauna_nb.video.distinct import distinct_frames  # noqa: E402
 
@@ -216,6 +223,11 @@ def methods_every(frames, truth, spacing, names=None):
         track_between_keys(frames, kps)
     t_ours = time.perf_counter() - t0
     est = np.array([k.points for k in kps]).transpose(1, 0, 2)
+    t0 = time.perf_counter()
+    refine_chains(frames, kps, masks=lambda f: foreground_mask(frames[f]),
+                  frames=between)
+    t_ref = time.perf_counter() - t0 + t_ours
+    est_ref = np.array([k.points for k in kps]).transpose(1, 0, 2)
     lin = np.array([linear(keys, truth[keys], k) for k in between])
     lk = np.full_like(truth, np.nan)
     t0 = time.perf_counter()
@@ -223,6 +235,7 @@ def methods_every(frames, truth, spacing, names=None):
         lk[a + 1:b + 1] = lk_forward(frames, np.arange(n), truth[a], a, b)
     t_lk = time.perf_counter() - t0
     return between, {"fauna_nb between keys": (est[between], t_ours),
+                     "fauna_nb + leg refinement": (est_ref[between], t_ref),
                      "linear interpolation": (lin, 0.0), "OpenCV LK (forward)": (lk[between], t_lk)}
 
 
@@ -399,6 +412,11 @@ def main(argv=None):
             flagged_kp = warn_attention(kps)
         t_kp = time.perf_counter() - t0
         est = np.array([k.points[labels] for k in kps]).transpose(1, 0, 2)  # (poses, 22, 2)
+        t0 = time.perf_counter()
+        refine_chains(video, kps, masks=lambda f: masks[list(labels).index(f)],
+                      frames=labels[between], distinct=distinct)
+        t_ref = time.perf_counter() - t0 + t_kp
+        est_ref = np.array([k.points[labels] for k in kps]).transpose(1, 0, 2)
         lin = np.array([linear(keys, gt.points[keys], k) for k in between])
         lk = np.full((n_poses, len(names), 2), np.nan)
         t0 = time.perf_counter()
@@ -410,9 +428,11 @@ def main(argv=None):
         vis = ok & (gt.likelihood[between] >= 1.0)
         leg = np.zeros_like(ok)
         leg[:, leg_cols] = True
-        secs = {"fauna_nb between keys": t_kp, "linear interpolation": 0.0,
-                "OpenCV LK (forward)": t_lk}
-        for label, e in (("fauna_nb between keys", est[between]), ("linear interpolation", lin),
+        secs = {"fauna_nb between keys": t_kp, "fauna_nb + leg refinement": t_ref,
+                "linear interpolation": 0.0, "OpenCV LK (forward)": t_lk}
+        for label, e in (("fauna_nb between keys", est[between]),
+                         ("fauna_nb + leg refinement", est_ref[between]),
+                         ("linear interpolation", lin),
                          ("OpenCV LK (forward)", lk[between])):
             err = np.linalg.norm(e - truth, axis=-1)
             kp_rows.append([f"every {spacing}", label, f"{err[ok].mean():.2f}",

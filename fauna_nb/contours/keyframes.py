@@ -318,7 +318,8 @@ def _span_needed(t, a, b, keys, group, n_sub, done):
 def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=None,
                        done: dict | None = None, drift: bool = True, contour_options=None,
                        keypoint_options=None, frames=None, weigh_confidence: bool = True,
-                       trust: dict | None = None, progress: bool = False) -> BetweenKeysResult:
+                       trust: dict | None = None, progress: bool = False,
+                       refine_legs=None, masks=None) -> BetweenKeysResult:
     """Fill every frame between (and beyond) the user's key frames, both ways.
 
     Parameters
@@ -355,6 +356,14 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         frames outside are ignored and nothing outside is written.
     progress : bool
         Progress bars.
+    refine_legs : bool or dict, optional
+        Keypoints: afterwards re-place the leg chains on the tracked pictures
+        from the image, the silhouette and the bone lengths
+        (:func:`fauna_nb.contours.legs.refine_chains`; a dict gives its
+        options, plus ``chains`` / ``anchors``). Off by default.
+    masks : callable or sequence, optional
+        ``masks[f]`` / ``masks(f)``: the animal's silhouette (bool ``(h, w)``)
+        in video frame ``f``, for ``refine_legs``.
 
     Returns
     -------
@@ -512,6 +521,16 @@ def track_between_keys(video, tracks, *, distinct=None, pipeline=None, edges=Non
         _write_back(t, out_f, out_p, out_q, copies, keys, group)
     table = pd.DataFrame(rows, columns=["name", "kind", "frame", "span", "confidence",
                                         "fb_error", "converged"])
+    if refine_legs:
+        from .legs import refine_chains
+
+        leg_opt = dict(refine_legs) if isinstance(refine_legs, dict) else {}
+        chains, anchors = leg_opt.pop("chains", None), leg_opt.pop("anchors", None)
+        kp_tracks = [t for t in tracks if isinstance(t, KeypointTrack)]
+        done_frames = table.loc[table["kind"] == "keypoint", "frame"].unique()
+        if kp_tracks and len(done_frames):
+            refine_chains(video, kp_tracks, chains, anchors=anchors, masks=masks,
+                          frames=done_frames, distinct=distinct, options=leg_opt)
     return BetweenKeysResult(table.sort_values(["name", "frame"]).reset_index(drop=True),
                              sigs, skipped)
 

@@ -53,9 +53,13 @@ HORSE10_LEGS = {
 HORSE10_ANCHORS = ("Elbow", "Stifle")
 
 #: default settings of :func:`refine_chains`
-LEG_REFINE = {"radius": 60.0, "step": 2.0, "patch": 10, "angles": (-60, -40, -20, 0, 20, 40, 60),
-              "w_app": 4.0, "w_sil": 1.0, "sigma_prior": 30.0, "sigma_bone": 4.0,
-              "near_mask": 4.0, "min_ncc": 0.3, "anchor_radius": 12.0}
+LEG_REFINE = {"radius": 60.0, "step": 2.0, "patch": 16, "angles": (0.0,),
+              "w_app": 4.0, "w_sil": 3.0, "sigma_prior": 30.0, "sigma_bone": 4.0,
+              "near_mask": 4.0, "min_ncc": 0.3, "anchor_radius": 12.0,
+              "w_exclusive": 2.0, "exclusive_px": 6.0, "below_confidence": 0.5}
+
+
+_MAY_BE_ZERO = ("w_sil", "w_app", "min_ncc", "w_exclusive", "below_confidence")
 
 
 def _options(options) -> dict:
@@ -74,7 +78,7 @@ def _options(options) -> dict:
                 raise ValueError(f"patch must be an integer >= 2 (half side, px); got {v!r}")
             o[k] = int(v)
         elif not isinstance(v, Real) or not np.isfinite(v) or (v <= 0 and k not in
-                                                             ("w_sil", "w_app", "min_ncc")):
+                                                             _MAY_BE_ZERO) or v < 0:
             raise ValueError(f"{k} must be a positive finite number; got {v!r}")
     return o
 
@@ -189,6 +193,64 @@ def _key_frames(track, f, pic):
     return int(before[np.argmax(pic[before])]), int(after[np.argmin(pic[after])])
 
 
+def _depth_at(s, p) -> float:
+    return float(s[int(np.clip(p[1] - 0.5, 0, s.shape[0] - 1)),
+                   int(np.clip(p[0] - 0.5, 0, s.shape[1] - 1))])
+
+
+def _chain_problem(video, tracks, joints, anchors, f, pic, o, greys, sd, templates):
+    """Candidates and costs of one chain in frame ``f``, or None when it cannot be refined.
+
+    Returns ``(unaries, candidates, nccs, bone lengths, estimate (n_joints, 2))``.
+    """
+    own = [j for j in joints if j not in anchors]
+    if all(tracks[j].status[f] == FrameStatus.USER for j in own):
+        return None
+    conf = np.array([tracks[j].confidence[f] for j in own])
+    if np.isfinite(conf).all() and conf.min() >= o["below_confidence"]:
+        return None  # the tracker is sure of every joint: keep its answer
+    kf = [_key_frames(tracks[j], f, pic) for j in joints]
+    if any(k is None for k in kf) or len(set(kf)) != 1:
+        return None
+    a, b = kf[0]
+    u = (pic[f] - pic[a]) / (pic[b] - pic[a])
+    prior = np.array([tracks[j].points[f] for j in joints])
+    ka = np.array([tracks[j].points[a] for j in joints])
+    kb = np.array([tracks[j].points[b] for j in joints])
+    if not (np.isfinite(prior).all() and np.isfinite(ka).all() and np.isfinite(kb).all()):
+        return None
+    g = _grey(video, f, greys)
+    s_f, s_a, s_b = sd(f), sd(a), sd(b)
+    step = o["step"]
+    unaries, cands, nccs = [], [], []
+    for j, name in enumerate(joints):
+        radius = o["anchor_radius"] if name in anchors else o["radius"]
+        ncc, origin = _ncc_window(g, prior[j], radius, templates(name, a) + templates(name, b))
+        if ncc.size == 0:
+            return None
+        gy, gx = np.mgrid[0:ncc.shape[0]:step, 0:ncc.shape[1]:step]
+        gy, gx = gy.astype(int).ravel(), gx.astype(int).ravel()
+        xy = np.column_stack([gx, gy]) + origin
+        keep = np.linalg.norm(xy - prior[j], axis=1) <= radius
+        cost = o["w_app"] * (1.0 - ncc[gy, gx])
+        if s_f is not None:
+            ix = np.clip((xy[:, 0] - 0.5).round().astype(int), 0, s_f.shape[1] - 1)
+            iy = np.clip((xy[:, 1] - 0.5).round().astype(int), 0, s_f.shape[0] - 1)
+            depth = s_f[iy, ix]
+            keep &= depth >= -o["near_mask"]
+            want = (1 - u) * _depth_at(s_a, ka[j]) + u * _depth_at(s_b, kb[j])
+            cost = cost + o["w_sil"] * np.minimum(np.abs(depth - want), 10.0) / 10.0
+        cost = cost + ((xy - prior[j]) ** 2).sum(1) / (2 * o["sigma_prior"] ** 2)
+        if not keep.any():
+            keep = np.linalg.norm(xy - prior[j], axis=1) <= max(radius, step)
+        unaries.append(cost[keep])
+        cands.append(xy[keep])
+        nccs.append(ncc[gy, gx][keep])
+    lengths = [(1 - u) * np.linalg.norm(ka[j + 1] - ka[j])
+               + u * np.linalg.norm(kb[j + 1] - kb[j]) for j in range(len(joints) - 1)]
+    return unaries, cands, nccs, lengths, prior
+
+
 def refine_chains(video, tracks, chains=None, *, anchors=None, masks=None, frames=None,
                   distinct=None, options=None) -> pd.DataFrame:
     """Re-place chains of keypoints (legs) on the frames between key frames.
@@ -235,10 +297,11 @@ def refine_chains(video, tracks, chains=None, *, anchors=None, masks=None, frame
     from .keypoints import KeypointTrack
 
     o = _options(options)
-    tracks = dict(tracks) if isinstance(tracks, dict) else {t.name: t for t in tracks}
-    for t in tracks.values():
+    tracks = list(tracks.values()) if isinstance(tracks, dict) else list(tracks)
+    for t in tracks:
         if not isinstance(t, KeypointTrack):
             raise TypeError(f"expected KeypointTrack; got {type(t).__name__}")
+    tracks = {t.name: t for t in tracks}
     if anchors is None:
         anchors = HORSE10_ANCHORS if chains is None else ()
     anchors = set(anchors)
@@ -276,60 +339,28 @@ def refine_chains(video, tracks, chains=None, *, anchors=None, masks=None, frame
 
     new: dict = {name: {} for js in chains.values() for name in js if name not in anchors}
     rows = []
-    step = o["step"]
     for f in frames:
+        problems = []
         for cname, joints in chains.items():
-            if all(tracks[j].status[f] == FrameStatus.USER for j in joints if j not in anchors):
-                continue
-            kf = [_key_frames(tracks[j], f, pic) for j in joints]
-            if any(k is None for k in kf) or len(set(kf)) != 1:
-                continue
-            a, b = kf[0]
-            u = (pic[f] - pic[a]) / (pic[b] - pic[a])
-            prior = np.array([tracks[j].points[f] for j in joints])
-            ka = np.array([tracks[j].points[a] for j in joints])
-            kb = np.array([tracks[j].points[b] for j in joints])
-            if not (np.isfinite(prior).all() and np.isfinite(ka).all() and np.isfinite(kb).all()):
-                continue
-            g = _grey(video, f, greys)
-            s_f, s_a, s_b = sd(f), sd(a), sd(b)
-            unaries, cands, nccs = [], [], []
-            for j, name in enumerate(joints):
-                radius = o["anchor_radius"] if name in anchors else o["radius"]
-                ncc, origin = _ncc_window(g, prior[j], radius,
-                                          templates(name, a) + templates(name, b))
-                if ncc.size == 0:
-                    break
-                gy, gx = np.mgrid[0:ncc.shape[0]:step, 0:ncc.shape[1]:step]
-                gy, gx = gy.astype(int).ravel(), gx.astype(int).ravel()
-                xy = np.column_stack([gx, gy]) + origin
-                keep = np.linalg.norm(xy - prior[j], axis=1) <= radius
-                cost = o["w_app"] * (1.0 - ncc[gy, gx])
-                if s_f is not None:
-                    ix = np.clip((xy[:, 0] - 0.5).round().astype(int), 0, s_f.shape[1] - 1)
-                    iy = np.clip((xy[:, 1] - 0.5).round().astype(int), 0, s_f.shape[0] - 1)
-                    depth = s_f[iy, ix]
-                    keep &= depth >= -o["near_mask"]
-
-                    def at(s, p):
-                        return float(s[int(np.clip(p[1] - 0.5, 0, s.shape[0] - 1)),
-                                       int(np.clip(p[0] - 0.5, 0, s.shape[1] - 1))])
-
-                    want = (1 - u) * at(s_a, ka[j]) + u * at(s_b, kb[j])
-                    cost = cost + o["w_sil"] * np.minimum(np.abs(depth - want), 10.0) / 10.0
-                cost = cost + ((xy - prior[j]) ** 2).sum(1) / (2 * o["sigma_prior"] ** 2)
-                if not keep.any():
-                    keep = np.linalg.norm(xy - prior[j], axis=1) <= max(radius, step)
-                unaries.append(cost[keep])
-                cands.append(xy[keep])
-                nccs.append(ncc[gy, gx][keep])
-            if len(unaries) != len(joints):
-                continue
-            lengths = [(1 - u) * np.linalg.norm(ka[j + 1] - ka[j])
-                       + u * np.linalg.norm(kb[j + 1] - kb[j]) for j in range(len(joints) - 1)]
+            pr = _chain_problem(video, tracks, joints, anchors, f, pic, o, greys, sd, templates)
+            if pr is not None:
+                problems.append((cname, joints) + pr)
+        # solve alone, then again from the cheapest chain on with the joints already placed
+        # made expensive for the others (two legs must not take the same leg in the picture)
+        alone = [chain_viterbi(un, ca, ln, o["sigma_bone"])[1] for _, _, un, ca, _, ln, _
+                 in problems]
+        placed: list = []
+        for i in np.argsort(alone, kind="stable"):
+            cname, joints, unaries, cands, nccs, lengths, prior = problems[i]
+            if placed and o["w_exclusive"] > 0:
+                pts = np.array(placed)
+                unaries = [u if joints[j] in anchors else u + o["w_exclusive"] * np.exp(
+                    -(np.linalg.norm(cands[j][:, None] - pts[None], axis=-1) ** 2).min(1)
+                    / (2 * o["exclusive_px"] ** 2)) for j, u in enumerate(unaries)]
             pick, _ = chain_viterbi(unaries, cands, lengths, o["sigma_bone"])
-            pos = np.array([cands[j][i] for j, i in enumerate(pick)])
-            score = float(np.mean([nccs[j][i] for j, i in enumerate(pick)
+            pos = np.array([cands[j][k] for j, k in enumerate(pick)])
+            placed += [pos[j] for j in range(len(joints)) if joints[j] not in anchors]
+            score = float(np.mean([nccs[j][k] for j, k in enumerate(pick)
                                    if joints[j] not in anchors]))
             kept = score < o["min_ncc"]
             if not kept:

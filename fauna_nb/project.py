@@ -489,6 +489,12 @@ class Project:
         warn : bool
             After tracking, warn (``TrackingQualityWarning``) naming the
             contour- and keypoint-frames that need the user.
+        **kwargs
+            Contour tracker settings; with ``between_keys`` also
+            ``keypoint_options``, ``refine_legs`` (True or options: re-place
+            the leg keypoints from the image and the silhouette, see
+            :func:`fauna_nb.contours.legs.refine_chains`) and ``masks``
+            (the silhouette per frame, for ``refine_legs``).
 
         Returns
         -------
@@ -511,6 +517,8 @@ class Project:
             from .contours.keyframes import track_between_keys
 
             kp_opt = kwargs.pop("keypoint_options", None)
+            leg_opt = kwargs.pop("refine_legs", None)  # see contours.legs.refine_chains
+            leg_masks = kwargs.pop("masks", None)
             if predict == "model":
                 raise ValueError("predict='model' is for forward/backward runs, not "
                                  "between_keys (the key frames already fix both ends)")
@@ -519,7 +527,8 @@ class Project:
             result = track_between_keys(
                 self.video, tracks + kps, distinct=self.distinct if use_distinct else None,
                 edges=self._processed, done=done, contour_options=opts,
-                keypoint_options=kp_opt, progress=progress)
+                keypoint_options=kp_opt, progress=progress, refine_legs=leg_opt,
+                masks=leg_masks)
             self._between_done.update(result.signatures)
             self.provenance.append({"step": "track_between_keys", "contours": names,
                                     "keypoints": kp_names, "distinct": use_distinct,

@@ -126,3 +126,23 @@ def test_refine_chains_rejects_bad_input(scene):
     assert set(LEG_REFINE) >= {"radius", "w_sil", "sigma_bone"}
     # chains whose joints are not all tracked are skipped
     assert refine_chains(video, tracks, {"other": ("a", "b")}).empty
+
+
+def test_track_between_keys_refines_legs_when_asked(scene):
+    from fauna_nb.contours.keyframes import track_between_keys
+
+    video, truth, _, masks = scene
+    err = {}
+    for refine in (None, {"chains": CHAIN, "anchors": ("top",)}):
+        tracks = []
+        for j, name in enumerate(NAMES):
+            kp = KeypointTrack(name, 3)
+            kp.set_frame(0, truth[0, j])
+            kp.set_frame(2, truth[2, j])
+            tracks.append(kp)
+        track_between_keys(video, tracks, refine_legs=refine, masks=masks,
+                           trust={"fb": 0.01, "ncc": 0.99})  # flow untrusted: bridged
+        err[bool(refine)] = np.linalg.norm(tracks[3].points[1] - truth[1, 3])
+        for t in tracks:
+            assert t.status[1] == FrameStatus.TRACKED
+    assert err[True] < 5.0 < err[False]

@@ -18,8 +18,10 @@ Contours: at each key frame the "user" draws five contours along the outline
 (front edge of each leg from knee/hock to hoof, and the topline from withers
 to hip): the Otsu outline between the outline points nearest to the two
 landmarks, resampled to 12 points. Error: mean distance (px) of the contour
-points to the outline of the frame in between, and the share of
-self-crossing contour-frames.
+points to the outline of the frame in between; "to true stretch": to the
+stretch of that outline between the two annotated landmarks in that frame
+(which also sees a contour that lies on the outline in the wrong place); and
+the share of self-crossing contour-frames.
 
 Methods, in the same run:
 
@@ -36,6 +38,13 @@ Methods, in the same run:
   frames where the tracker is unsure (NCC with both key frames' patches,
   depth in the Otsu silhouette, bone lengths; a Viterbi pass per leg; on the
   stand-in the silhouette is :func:`fauna_nb.contours.silhouette.foreground_mask`);
+* ``fauna_nb carried by refined legs + snapped``: each key frame's contour
+  moved by the similarity that takes its two landmarks to the refined
+  keypoints (:func:`fauna_nb.contours.legs.carry_contour`), blended by time,
+  then put on the Otsu outline where it is within 10 px
+  (:func:`fauna_nb.contours.legs.snap_to_outline`); the outline snapped to
+  is the one measured against, so "legs mean" favours this row by
+  construction: read "to true stretch";
 * ``linear interpolation``: of the key frames, in distinct-pose index;
 * ``OpenCV LK``: plain ``cv2.calcOpticalFlowPyrLK`` (its defaults: 21 px
   window, 3 levels) forward from each key frame through the distinct pictures.
@@ -83,7 +92,7 @@ from fauna_nb.contours import ContourTrack  # noqa: E402
 from fauna_nb.contours.contour import resample, self_crossings  # noqa: E402
 from fauna_nb.contours.keyframes import track_between_keys  # noqa: E402
 from fauna_nb.contours.keypoints import KeypointTrack  # noqa: E402
-from fauna_nb.contours.legs import refine_chains  # noqa: E402
+from fauna_nb.contours.legs import carry_contour, refine_chains, snap_to_outline  # noqa: E402
 from fauna_nb.contours.quality import TrackingQualityWarning  # noqa: E402
 from fauna_nb.contours.silhouette import SilhouetteEdges, foreground_mask  # noqa: E402
 from fauna_nb.io.dlc import read_dlc  # noqa: E402
@@ -478,7 +487,22 @@ def main(argv=None):
                           int(flagged_kp["frame"].isin(labels[between]).sum())])
         key_pts = {t.name: np.array([t.points[labels[k]] for k in keys]) for t in tracks}
         methods = {"fauna_nb between keys": {}, "fauna_nb + silhouette force": {},
+                   "fauna_nb carried by refined legs + snapped": {},
                    "linear interpolation": {}, "OpenCV LK (forward)": {}}
+        truth_piece = {}
+        for cname, (a_name, b_name) in CONTOURS.items():
+            ja, jb = names.index(a_name), names.index(b_name)
+            carried = np.full((n_poses, N_CONTOUR_POINTS, 2), np.nan)
+            for k in between:
+                j = np.searchsorted(keys, k) - 1
+                ka, kb = keys[j], keys[j + 1]
+                c = carry_contour(key_pts[cname][j], key_pts[cname][j + 1],
+                                  gt.points[ka, [ja, jb]], gt.points[kb, [ja, jb]],
+                                  est_ref[k, [ja, jb]], (k - ka) / (kb - ka))
+                carried[k] = snap_to_outline(c, masks[k])
+                truth_piece[cname, k] = resample(outline_piece(loops[k], gt.points[k, ja],
+                                                               gt.points[k, jb]), 200)
+            methods["fauna_nb carried by refined legs + snapped"][cname] = carried
         ct_secs = {"fauna_nb between keys": t_ct, "fauna_nb + silhouette force": t_sil}
         for t, ts in zip(tracks, sil_tracks, strict=True):
             methods["fauna_nb between keys"][t.name] = t.points[labels]
@@ -492,15 +516,20 @@ def main(argv=None):
                 lkc[a + 1:b + 1] = lk_forward(video, labels, t.points[labels[a]], a, b)
             methods["OpenCV LK (forward)"][t.name] = lkc
         for label, per in methods.items():
-            legs, top, crossing, n_cf = [], [], 0, 0
+            legs, top, crossing, n_cf, stretch = [], [], 0, 0, []
             for t in tracks:
                 for k in between:
                     d = sample(dists[k], per[t.name][k])
                     (top if t.name == "topline" else legs).append(d)
+                    if t.name != "topline":
+                        stretch.append(np.linalg.norm(per[t.name][k][:, None]
+                                                      - truth_piece[t.name, k][None],
+                                                      axis=-1).min(1))
                     crossing += bool(self_crossings(per[t.name][k]).size)
                     n_cf += 1
             ct_rows.append([f"every {spacing}", label, f"{np.mean(legs):.2f}",
-                            f"{np.median(np.concatenate(legs)):.2f}", f"{np.mean(top):.2f}",
+                            f"{np.median(np.concatenate(legs)):.2f}", f"{np.mean(stretch):.2f}",
+                            f"{np.mean(top):.2f}",
                             f"{crossing}/{n_cf}",
                             f"{ct_secs[label]:.1f}" if label in ct_secs else "-"])
         del res
@@ -509,7 +538,8 @@ def main(argv=None):
                  "seconds"], kp_rows)
     print_table("Contours: distance of contour points to the Otsu outline between key "
                 "frames (px)", ["key frames", "method", "legs mean", "legs median",
-                                "topline mean", "self-crossing", "seconds"], ct_rows)
+                                "legs to true stretch", "topline mean", "self-crossing",
+                                "seconds"], ct_rows)
     print_table("Ordinary-video proxy: frame 0 of the clip warped slowly and non-rigidly "
                 "(61 frames, truth exact), keypoints error between key frames (px)",
                 ["key frames", "method", "mean", "median", "max", "seconds"],

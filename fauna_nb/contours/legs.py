@@ -22,9 +22,17 @@ structure along the chain):
 * **pairwise cost** of neighbouring joints: ``((|x_j - x_k| - L) / sigma_bone)^2 / 2``
   with ``L`` the bone's length at the key frames, interpolated in time.
 
+Legs are solved one after the other, the cheapest first; a joint another leg
+already took costs ``w_exclusive`` more (within about ``exclusive_px``), so two
+legs do not take the same leg of the picture. Only chains with a joint the
+tracker is unsure of (confidence below ``below_confidence``) are refined.
 The chain's minimum is exact (Viterbi). A chain whose mean NCC at the answer
 is below ``min_ncc`` is left as it was (falls back to the estimate), and the
 new position's confidence is its NCC (clipped to [0, 1]).
+
+Leg contours follow the refined keypoints: :func:`carry_contour` moves the key
+frames' contour with the two keypoints it runs between, and
+:func:`snap_to_outline` puts it on the silhouette's outline where that is near.
 """
 
 from __future__ import annotations
@@ -37,8 +45,8 @@ import pandas as pd
 
 from .track import FrameStatus
 
-__all__ = ["HORSE10_ANCHORS", "HORSE10_LEGS", "LEG_REFINE", "chain_viterbi", "refine_chains",
-           "signed_distance"]
+__all__ = ["HORSE10_ANCHORS", "HORSE10_LEGS", "LEG_REFINE", "carry_contour", "chain_viterbi",
+           "refine_chains", "signed_distance", "snap_to_outline"]
 
 #: the leg chains of the Horse-10 landmark set (top joint to hoof)
 HORSE10_LEGS = {
@@ -387,3 +395,96 @@ def refine_chains(video, tracks, chains=None, *, anchors=None, masks=None, frame
                         confidence=np.array(out_c), fb_error=np.nan, ncc=np.array(out_c))
         t.status[fr] = status
     return pd.DataFrame(rows, columns=["chain", "frame", "moved", "ncc", "kept"])
+
+
+def _similarity(p0, p1, q0, q1):
+    """The 2-D similarity (rotation, scale, shift) taking ``p0 -> q0`` and ``p1 -> q1``.
+
+    Returns a function of ``(n, 2)`` points.
+    """
+    p0, p1, q0, q1 = (np.asarray(v, dtype=np.float64) for v in (p0, p1, q0, q1))
+    dp, dq = p1 - p0, q1 - q0
+    den = float(dp @ dp)
+    if den < 1e-12:
+        return lambda x: np.asarray(x, float) - p0 + q0
+    a = (dp[0] * dq[0] + dp[1] * dq[1]) / den  # s cos
+    b = (dp[0] * dq[1] - dp[1] * dq[0]) / den  # s sin
+    rot = np.array([[a, -b], [b, a]])
+    return lambda x: (np.asarray(x, float) - p0) @ rot.T + q0
+
+
+def carry_contour(contour_a, contour_b, ends_a, ends_b, ends, u: float) -> np.ndarray:
+    """A contour between two key frames, carried by the two keypoints it runs between.
+
+    Each key frame's contour is moved by the similarity that takes its two
+    keypoints (e.g. the knee and the hoof) to where they are in this frame,
+    and the two are blended by time.
+
+    Parameters
+    ----------
+    contour_a, contour_b : array_like, shape (n, 2)
+        The contour at the key frames before and after, px.
+    ends_a, ends_b : array_like, shape (2, 2)
+        The two keypoints at those key frames, px.
+    ends : array_like, shape (2, 2)
+        The two keypoints in this frame (e.g. from :func:`refine_chains`), px.
+    u : float
+        Time between the key frames, 0 at ``a`` and 1 at ``b``.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+    """
+    ca, cb = np.asarray(contour_a, float), np.asarray(contour_b, float)
+    if ca.shape != cb.shape or ca.ndim != 2 or ca.shape[1] != 2:
+        raise ValueError(f"contours must both be (n, 2); got {ca.shape} and {cb.shape}")
+    ea, eb, e = (np.asarray(v, float).reshape(2, 2) for v in (ends_a, ends_b, ends))
+    if not 0.0 <= u <= 1.0:
+        raise ValueError(f"u must be in [0, 1]; got {u!r}")
+    ta = _similarity(ea[0], ea[1], e[0], e[1])
+    tb = _similarity(eb[0], eb[1], e[0], e[1])
+    return (1.0 - u) * ta(ca) + u * tb(cb)
+
+
+def snap_to_outline(points, mask, *, max_dist: float = 10.0, closed: bool = False
+                    ) -> np.ndarray:
+    """Move contour points onto the silhouette's outline where it is near.
+
+    Each point within ``max_dist`` px of the outline goes to the nearest
+    outline pixel (boundary pixel centre, holes included); the others stay. If
+    the snapped contour would cross itself, the points are returned unchanged.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Contour points, px.
+    mask : ndarray of bool, shape (h, w)
+        The silhouette.
+    max_dist : float
+        Farthest a point is moved, px.
+    closed : bool
+        The contour is a loop (for the self-crossing check).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+    """
+    from scipy.spatial import cKDTree
+
+    from .contour import self_crossings
+
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"points must be (n, 2); got {p.shape}")
+    m = np.asarray(mask, dtype=bool)
+    if m.ndim != 2:
+        raise ValueError(f"mask must be (h, w); got shape {m.shape}")
+    cs, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    if not cs:
+        return p.copy()
+    edge = np.concatenate([c[:, 0, :] for c in cs]).astype(np.float64) + 0.5
+    d, i = cKDTree(edge).query(p)
+    out = np.where((d <= max_dist)[:, None], edge[i], p)
+    if self_crossings(out, closed=closed).size:
+        return p.copy()
+    return out

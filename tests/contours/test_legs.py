@@ -146,3 +146,40 @@ def test_track_between_keys_refines_legs_when_asked(scene):
         for t in tracks:
             assert t.status[1] == FrameStatus.TRACKED
     assert err[True] < 5.0 < err[False]
+
+
+def test_carry_contour_follows_its_two_keypoints():
+    from fauna_nb.contours.legs import carry_contour
+
+    c = np.column_stack([np.zeros(5), np.linspace(0, 40, 5)]) + [3.0, 0.0]  # beside the bone
+    ends = np.array([[0.0, 0.0], [0.0, 40.0]])
+    rot = np.array([[0.0, -1.0], [1.0, 0.0]])  # the bone turned by 90 degrees and moved
+    new_ends = ends @ rot.T + [10.0, 5.0]
+    out = carry_contour(c, c, ends, ends, new_ends, 0.3)
+    np.testing.assert_allclose(out, c @ rot.T + [10.0, 5.0], atol=1e-9)
+    # halfway between two different key contours: their mean (same ends)
+    out = carry_contour(c, c + [2.0, 0.0], ends, ends, ends, 0.5)
+    np.testing.assert_allclose(out, c + [1.0, 0.0], atol=1e-9)
+    with pytest.raises(ValueError, match="u must be"):
+        carry_contour(c, c, ends, ends, ends, 1.5)
+    with pytest.raises(ValueError, match="contours must both be"):
+        carry_contour(c, c[:3], ends, ends, ends, 0.5)
+
+
+def test_snap_to_outline_moves_near_points_only():
+    from fauna_nb.contours.legs import snap_to_outline
+
+    m = np.zeros((60, 60), bool)
+    m[10:50, 20:40] = True  # outline at x = 20.5 and x = 39.5 (boundary pixel centres)
+    pts = np.array([[17.0, 20.0], [23.0, 30.0], [2.0, 40.0]])
+    out = snap_to_outline(pts, m, max_dist=5.0)
+    np.testing.assert_allclose(out[:2, 0], [20.5, 20.5])
+    np.testing.assert_allclose(out[2], pts[2])  # 18 px away: stays
+    with pytest.raises(ValueError, match="points must be"):
+        snap_to_outline(np.zeros(3), m)
+    # a snap that would make the contour cross itself is not made
+    zig = np.array([[18.0, 20.0], [23.0, 22.0], [18.0, 24.0], [23.0, 26.0]])
+    snapped = snap_to_outline(zig, m, max_dist=5.0)
+    from fauna_nb.contours.contour import self_crossings
+
+    assert not self_crossings(snapped).size

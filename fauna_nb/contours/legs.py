@@ -10,7 +10,8 @@ structure along the chain):
 
 * **candidates**: a grid of positions (``step`` px) within ``radius`` px of
   the current estimate (the flow result, or linear interpolation), kept where
-  they are on or near the silhouette;
+  they are on or near the silhouette; the ``max_candidates`` of lowest unary
+  cost go on;
 * **unary cost** of a candidate ``x`` for joint ``j``:
   ``w_app (1 - NCC(x)) + w_sil min(|sd(x) - d_j|, 10) / 10 + |x - p_j|^2 / (2 sigma_prior^2)``,
   where NCC is the best normalised cross-correlation of the patch at ``x``
@@ -64,7 +65,8 @@ HORSE10_ANCHORS = ("Elbow", "Stifle")
 LEG_REFINE = {"radius": 60.0, "step": 2.0, "patch": 16, "angles": (0.0,),
               "w_app": 4.0, "w_sil": 3.0, "sigma_prior": 30.0, "sigma_bone": 4.0,
               "near_mask": 4.0, "min_ncc": 0.3, "anchor_radius": 12.0,
-              "w_exclusive": 2.0, "exclusive_px": 6.0, "below_confidence": 0.5}
+              "w_exclusive": 2.0, "exclusive_px": 6.0, "below_confidence": 0.5,
+              "max_candidates": 500}
 
 
 _MAY_BE_ZERO = ("w_sil", "w_app", "min_ncc", "w_exclusive", "below_confidence")
@@ -81,9 +83,9 @@ def _options(options) -> dict:
             o[k] = tuple(float(a) for a in v)
             if not o[k]:
                 raise ValueError("angles must name at least one rotation (degrees)")
-        elif k == "patch":
+        elif k in ("patch", "max_candidates"):
             if int(v) != v or int(v) < 2:
-                raise ValueError(f"patch must be an integer >= 2 (half side, px); got {v!r}")
+                raise ValueError(f"{k} must be an integer >= 2; got {v!r}")
             o[k] = int(v)
         elif not isinstance(v, Real) or not np.isfinite(v) or (v <= 0 and k not in
                                                              _MAY_BE_ZERO) or v < 0:
@@ -251,6 +253,11 @@ def _chain_problem(video, tracks, joints, anchors, f, pic, o, greys, sd, templat
         cost = cost + ((xy - prior[j]) ** 2).sum(1) / (2 * o["sigma_prior"] ** 2)
         if not keep.any():
             keep = np.linalg.norm(xy - prior[j], axis=1) <= max(radius, step)
+        idx = np.flatnonzero(keep)
+        if len(idx) > o["max_candidates"]:  # the cheapest ones: keeps the programme small
+            idx = idx[np.argpartition(cost[idx], o["max_candidates"] - 1)[:o["max_candidates"]]]
+            keep = np.zeros_like(keep)
+            keep[idx] = True
         unaries.append(cost[keep])
         cands.append(xy[keep])
         nccs.append(ncc[gy, gx][keep])

@@ -134,7 +134,7 @@ def playback_kernel_side(n: int = 60) -> None:
     studio.session.playing = True
     t_enc, t_show = [], []
     for f in frames:
-        studio.canvas._jpeg.clear()
+        studio.canvas.clear_jpeg_cache()
         t0 = time.perf_counter()
         studio.canvas.encode_frame(f)
         t1 = time.perf_counter()

@@ -3,19 +3,24 @@
 Builds what repo2docker builds from this folder, without Docker: a new virtual
 environment with ``pip install -r binder/requirements.txt`` (before the
 repository is there), then the repository (``git archive HEAD``) and
-``binder/postBuild``. Then, as a session started by ``binder/start`` would
-(``NUMBA_CPU_NAME=generic``), it executes ``notebooks/01_quickstart.ipynb``
-with nbclient in a new kernel and times it:
+``binder/postBuild``, with a new home folder (the image's home, where postBuild
+leaves the results cache). Then, as a session started by ``binder/start`` would
+(``NUMBA_CPU_NAME=generic``, ``FAUNA_NB_RESULTS_CACHE``; no ``MPLBACKEND``:
+figures are drawn inline as in a real session), it executes
+``notebooks/01_quickstart.ipynb`` with nbclient in a new kernel and times it:
 
 * ``warm``: right after postBuild (what a Binder user gets);
-* ``cold``: the same environment with fauna_nb's numba caches deleted (the
-  former Binder, which compiled at run time) -- the baseline, same run.
+* ``no results cache``: the same session without ``FAUNA_NB_RESULTS_CACHE``
+  (what a fresh local run does: the stride is computed) -- the baseline,
+  same run;
+* with ``--cold``, also the environment with fauna_nb's numba caches and the
+  results cache deleted (the Binder before both caches).
 
 Each run also gives the kernel's CPU seconds (about the wall time on an idle machine, which
 a shared machine's wall time is not) and the slowest cells.
 
-Run: ``python binder/first_run.py [--keep DIR | --reuse DIR]`` (takes several minutes: it
-installs ~115 packages, from pip's cache when it has them).
+Run: ``python binder/first_run.py [--keep DIR | --reuse DIR] [--cold]`` (takes several
+minutes: it installs ~115 packages, from pip's cache when it has them).
 """
 
 from __future__ import annotations
@@ -80,11 +85,17 @@ def main() -> None:
     ap.add_argument("--keep", help="build in this folder and keep it")
     ap.add_argument("--reuse", help="time again in a folder built before with --keep")
     ap.add_argument("--python", default=shutil.which("python3.11") or sys.executable)
+    ap.add_argument("--cold", action="store_true",
+                    help="also time it with the numba and results caches deleted")
     args = ap.parse_args()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    drop = ("PYTHONPATH", "VIRTUAL_ENV", "MPLBACKEND", "FAUNA_NB_RESULTS_CACHE")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     root = Path(args.reuse or args.keep or tempfile.mkdtemp(prefix="fauna-binder-"))
     venv, repo = root / "env", root / "repo"
+    # pip's own cache stays where it is (packages are not downloaded again)
+    env.setdefault("PIP_CACHE_DIR", str(Path.home() / ".cache" / "pip"))
+    env["HOME"] = str(root / "home")  # the image's home folder
     bindir = venv / "bin"
     env["PATH"] = f"{bindir}{os.pathsep}{env['PATH']}"
     env["VIRTUAL_ENV"] = str(venv)
@@ -93,6 +104,7 @@ def main() -> None:
         if root.exists():
             shutil.rmtree(root)
         root.mkdir(parents=True)
+        (root / "home").mkdir()
         t0 = time.perf_counter()
         run([args.python, "-m", "venv", str(venv)], env=env)
         run([str(bindir / "pip"), "install", "-q", "-r",
@@ -105,30 +117,37 @@ def main() -> None:
         t1 = time.perf_counter()
         run(["bash", "binder/postBuild"], env=env, cwd=repo)
         t_post = time.perf_counter() - t1
-    session = dict(env, NUMBA_CPU_NAME="generic")  # what binder/start exports
+    results = root / "home" / ".cache" / "fauna_nb" / "results"
+    # what binder/start exports
+    session = dict(env, NUMBA_CPU_NAME="generic", FAUNA_NB_RESULTS_CACHE=str(results))
     py = bindir / "python"
+    entries = len(list(results.glob("*/result.json")))
     warm = time_notebook(py, repo, session)
     warm2 = time_notebook(py, repo, session)
-    site = subprocess.run([str(py), "-c", "import fauna_nb, os; print(os.path.dirname("
-                           "fauna_nb.__file__))"], check=True, capture_output=True, text=True,
-                          env=session, cwd=root).stdout.strip()
-    removed = 0
-    for p in Path(site).rglob("*.nb[ic]"):
-        p.unlink()
-        removed += 1
-    cold = time_notebook(py, repo, session)
-    if args.reuse or args.keep:  # put the caches back for the next --reuse
-        run(["bash", "binder/postBuild"], env=env, cwd=repo)
+    local = time_notebook(py, repo, {k: v for k, v in session.items()
+                                     if k != "FAUNA_NB_RESULTS_CACHE"})
+    rows = [("warm: first run after postBuild", warm), ("warm: second run", warm2),
+            ("no results cache (a fresh local run)", local)]
+    if args.cold:
+        site = subprocess.run([str(py), "-c", "import fauna_nb, os; print(os.path.dirname("
+                               "fauna_nb.__file__))"], check=True, capture_output=True,
+                              text=True, env=session, cwd=root).stdout.strip()
+        removed = 0
+        for p in Path(site).rglob("*.nb[ic]"):
+            p.unlink()
+            removed += 1
+        shutil.rmtree(results, ignore_errors=True)
+        rows.append((f"cold: numba ({removed} files) and results caches deleted",
+                     time_notebook(py, repo, session)))
+        if args.reuse or args.keep:  # put the caches back for the next --reuse
+            run(["bash", "binder/postBuild"], env=env, cwd=repo)
     print()
     print(f"Binder-like build: requirements {t_req:.0f} s, postBuild {t_post:.0f} s "
-          f"(fauna_nb installed in {site})")
+          f"({entries} results-cache entries in {results})")
     print(f"{'quickstart Run All':44s} {'kernel start':>12s} {'Run All':>9s} "
           f"{'kernel CPU':>11s}")
-    print(f"{'warm: first run after postBuild':44s} {warm[0]:11.1f}s {warm[1]:8.1f}s "
-          f"{warm[2]:10.1f}s")
-    print(f"{'warm: second run':44s} {warm2[0]:11.1f}s {warm2[1]:8.1f}s {warm2[2]:10.1f}s")
-    print(f"{'cold baseline: numba caches deleted':44s} {cold[0]:11.1f}s {cold[1]:8.1f}s "
-          f"{cold[2]:10.1f}s   ({removed} cache files deleted)")
+    for label, (start, execute, cpu) in rows:
+        print(f"{label:44s} {start:11.1f}s {execute:8.1f}s {cpu:10.1f}s")
     print(f"target: first Run All <= 10 s -> {'met' if warm[1] <= 10 else 'NOT met'} "
           "(kernel CPU seconds: the wall time on an idle machine, roughly)")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

@@ -11,20 +11,23 @@ CSS class. In the page it
   Cmd is held, it cancels the page's scroll and sends ``{"event": "wheel",
   "dy", "x", "y"}`` (pointer in canvas pixels) to Python, which zooms;
   otherwise it keeps the event from ipycanvas, and the page scrolls;
-* draws the frames sent while playing (:meth:`CanvasFront.send_frame`: the
-  JPEG in a binary buffer, the overlay as a short list of drawing items):
-  decoded off the main thread (``createImageBitmap``), drawn in one
-  ``drawImage`` with the overlay on top; up to three are decoded at a time,
-  a frame that arrives while three are decoded waits and is replaced
-  (dropped) by a newer one, and a frame decoded after a newer one was drawn
-  is dropped. Every
-  ``ack_every``-th frame asks for an acknowledgement (``{"event": "ack",
-  "seq", "frame"}``; each message to the kernel costs JupyterLab a kernel
-  status update), so the player keeps only a few frames in flight. Its
-  ``playing`` trait is linked in the page to the play button (``jslink``): a
-  frame that arrives after the pause click is not drawn, so the picture stops
-  at the click, and the page tells Python the frame it shows (``{"event":
-  "stopped", "frame"}``) before Python hears of the click;
+* plays the frames sent while playing (:meth:`CanvasFront.send_frame`: the
+  JPEG in a binary buffer, the overlay as a short list of drawing items) on
+  its own clock: the kernel sends frames ahead of their time (frame ``k`` of a
+  run is due ``k / fps`` seconds after the run's start, plus a short lead),
+  the page decodes up to ``MAX_DECODED`` of them ahead, off the main thread
+  (``createImageBitmap``), and on each animation frame draws the newest one
+  that is due (one ``drawImage``, the overlay on top), dropping older ones.
+  When the kernel falls behind, the clock starts again from the late frame
+  (frames are shown late rather than dropped in a burst). Every
+  ``ack_every``-th frame asks for an acknowledgement once it is drawn or
+  dropped (``{"event": "ack", "seq", "frame"}``; each message to the kernel
+  costs JupyterLab a kernel status update), so the kernel keeps a bounded
+  number of frames ahead. Its ``playing`` trait is linked in the page to the
+  play button (``jslink``): at the pause click the page stops drawing at once
+  and drops what it holds, and tells Python the frame it shows
+  (``{"event": "stopped", "frame"}``) before Python hears of the click; a
+  frame of an earlier run (``run``) is never drawn;
 * tells Python when a page has loaded it (``{"event": "ready"}``); until then
   (no page, or a front end without anywidget) the canvas draws through
   ipycanvas as before.
@@ -47,7 +50,8 @@ __all__ = ["ACK_EVERY", "CanvasFront", "FRONT_ESM"]
 ACK_EVERY = 6
 
 FRONT_ESM = r"""
-const MAX_DECODING = 3;  // frames decoded at the same time (the decoder runs off the main thread)
+const MAX_DECODED = 4;   // frames decoded ahead (off the main thread), each a bitmap
+const LEAD_MS = 120;     // a run starts this long after its first frame arrived (a buffer)
 
 function canvases(cls) {
   return [...document.getElementsByClassName(cls)].filter((e) => e instanceof HTMLCanvasElement);
@@ -95,9 +99,11 @@ export default {
     const mine = (t) => t instanceof HTMLCanvasElement && t.classList.contains(cls);
     let active = false;
     let drawnFrame = null;
-    let drawnSeq = -1;
-    let pending = null;  // the newest frame waiting for a decoder (an older one is dropped)
-    let decoding = 0;
+    let run = -1;       // the run (one play click) being shown; older runs' frames are dropped
+    let queue = [];     // {msg, buffer, bmp, state: 0 new, 1 decoding, 2 decoded, 3 failed}
+    let t0 = null;      // page time at which frame k = 0 of the run is due
+    let tick = null;    // the pending animation frame
+    let targets = [];
     const onDown = (e) => { if (mine(e.target)) active = true; };
     const onOut = (e) => { if (mine(e.target)) active = false; };
     const onWheel = (e) => {
@@ -114,46 +120,101 @@ export default {
         y: ((e.clientY - r.top) * c.height) / r.height,
       });
     };
-    const decode = async ({ msg, buffer }) => {
-      decoding += 1;
-      try {
-        const bmp = await createImageBitmap(new Blob([buffer], { type: "image/jpeg" }));
-        // not paused while it was decoded, and no newer frame drawn meanwhile
-        if (model.get("playing") && msg.seq > drawnSeq) {
-          for (const c of canvases(cls)) {
-            const ctx = c.getContext("2d");
-            ctx.drawImage(bmp, 0, 0, c.width, c.height);
-            paint(ctx, msg.items);
-            c.dataset.faunaFrame = String(msg.frame);
-          }
-          drawnSeq = msg.seq;
-          drawnFrame = msg.frame;
-        }
-        bmp.close();
-      } catch (err) {
-        console.warn("fauna_nb: a frame could not be drawn", err);
+    // a frame consumed (drawn or dropped): the kernel may send another
+    const ack = (msg) => {
+      if (msg.ack) model.send({ event: "ack", seq: msg.seq, frame: drawnFrame });
+    };
+    const release = (job) => {
+      job.dropped = true;
+      if (job.bmp) job.bmp.close();
+      job.bmp = null;
+      ack(job.msg);
+    };
+    const reset = () => {
+      for (const job of queue) { job.dropped = true; if (job.bmp) job.bmp.close(); }
+      queue = [];
+      t0 = null;
+      if (tick !== null) cancelAnimationFrame(tick);
+      tick = null;
+    };
+    // off the main thread, to RGBA (WebCodecs' ImageDecoder gives YUV frames, which a
+    // software-rendered page converts on its main thread at each drawImage: slower)
+    const decodeOne = (buffer) => createImageBitmap(new Blob([buffer], { type: "image/jpeg" }));
+    const decodeAhead = () => {
+      for (let i = 0; i < Math.min(queue.length, MAX_DECODED); i++) {
+        const job = queue[i];
+        if (job.state !== 0) continue;
+        job.state = 1;
+        decodeOne(job.buffer).then((bmp) => {
+          if (job.dropped) { bmp.close(); return; }
+          job.bmp = bmp;
+          job.buffer = null;
+          job.state = 2;
+          schedule();
+        }, (err) => {
+          job.state = 3;
+          console.warn("fauna_nb: a frame could not be decoded", err);
+          schedule();
+        });
       }
-      decoding -= 1;
-      if (pending && decoding < MAX_DECODING) {
-        const next = pending;
-        pending = null;
-        if (model.get("playing")) decode(next);
+    };
+    const due = (job) => t0 + (job.msg.k * 1000) / job.msg.fps;
+    const draw = (job) => {
+      if (!targets.length || !targets[0].isConnected) targets = canvases(cls);
+      for (const c of targets) {
+        const ctx = c.getContext("2d");
+        ctx.drawImage(job.bmp, 0, 0, c.width, c.height);
+        paint(ctx, job.msg.items);
+        c.dataset.faunaFrame = String(job.msg.frame);
       }
+      drawnFrame = job.msg.frame;
+    };
+    // every animation frame: draw the newest decoded frame that is due, drop older ones
+    const step = (now) => {
+      tick = null;
+      if (!model.get("playing")) { reset(); return; }
+      let pick = -1;
+      for (let i = 0; i < queue.length && due(queue[i]) <= now; i++) {
+        if (queue[i].state >= 2) pick = i;
+      }
+      if (pick >= 0) {
+        const done = queue.splice(0, pick + 1);
+        const job = done[pick];
+        if (job.state === 2) draw(job);
+        const late = now - due(job);
+        // the kernel fell behind: start the clock again from here (frames are shown
+        // late, not dropped in a burst)
+        if (late > 1500 / job.msg.fps) t0 += late;
+        for (const j of done) release(j);
+      }
+      decodeAhead();
+      schedule();
+    };
+    const schedule = () => {
+      if (tick === null && queue.length) tick = requestAnimationFrame(step);
     };
     const onMsg = (msg, buffers) => {
       if (!msg || msg.event !== "frame") return;
-      // a message to the kernel costs Lab a status update: only every few frames
-      if (msg.ack) model.send({ event: "ack", seq: msg.seq, frame: drawnFrame });
-      if (!model.get("playing")) return;
-      const job = { msg, buffer: buffers[0] };
-      if (decoding < MAX_DECODING) decode(job);
-      else pending = job;  // replaces (drops) an older one that waited
+      // after the pause click (linked in the page), or a frame of an earlier run: dropped
+      if (!model.get("playing") || msg.run < run) {
+        ack(msg);
+        return;
+      }
+      if (msg.run > run) { reset(); run = msg.run; }
+      if (t0 === null) t0 = performance.now() + LEAD_MS - (msg.k * 1000) / msg.fps;
+      queue.push({ msg, buffer: buffers[0], bmp: null, state: 0 });
+      decodeAhead();
+      schedule();
     };
     // the pause click (linked in the page): Python hears which frame the page shows
     // before it hears of the click itself
     const onPlaying = () => {
-      if (!model.get("playing")) model.send({ event: "stopped", frame: drawnFrame });
-      else drawnFrame = null;
+      if (!model.get("playing")) {
+        const left = queue;
+        reset();
+        for (const job of left) ack(job.msg);
+        model.send({ event: "stopped", frame: drawnFrame });
+      } else drawnFrame = null;
     };
     model.on("change:playing", onPlaying);
     window.addEventListener("wheel", onWheel, { capture: true, passive: false });
@@ -162,6 +223,7 @@ export default {
     model.on("msg:custom", onMsg);
     model.send({ event: "ready" });
     return () => {
+      reset();
       window.removeEventListener("wheel", onWheel, { capture: true });
       window.removeEventListener("mousedown", onDown, true);
       window.removeEventListener("mouseout", onOut, true);
@@ -198,6 +260,10 @@ class CanvasFront(anywidget.AnyWidget):
     drawn_frame : int or None
         The frame the page showed when its ``playing`` went off (the pause
         click); None before that.
+    shown_frame : int or None
+        The frame the page showed at its last acknowledgement.
+    on_shown : callable or None
+        ``on_shown(frame)`` at each acknowledgement that names a drawn frame.
     ack_every : int
         Every ``ack_every``-th frame asks for an acknowledgement.
     stream : bool
@@ -221,6 +287,11 @@ class CanvasFront(anywidget.AnyWidget):
         self.sent = 0
         self.acked = 0
         self.drawn_frame: int | None = None
+        self.shown_frame: int | None = None
+        self.on_shown: Callable[[int], None] | None = None
+        self.run = 0
+        self.fps = 24.0
+        self._k = 0
         self.stream = True
         self.ack_every = ACK_EVERY
         self._lock = threading.Lock()
@@ -236,17 +307,34 @@ class CanvasFront(anywidget.AnyWidget):
         """Frames sent and not yet acknowledged by the page (0 before a page is ready)."""
         return max(0, self.sent - self.acked) if self.ready else 0
 
+    def start_run(self, fps: float) -> int:
+        """A new run (a play click): its frames are timed from its first one, at ``fps``.
+
+        Frames of earlier runs still on their way are not drawn. Returns the run number.
+        """
+        if not (fps > 0):
+            raise ValueError(f"fps must be positive, got {fps!r}")
+        with self._lock:
+            self.run += 1
+            self.fps = float(fps)
+            self._k = 0
+            self.acked = self.sent  # what an earlier run left in flight is dropped
+            return self.run
+
     def send_frame(self, frame: int, jpeg: bytes, items: list[dict] | None = None) -> int:
         """Send a frame (JPEG bytes, drawn over the whole canvas) and its overlay items.
 
-        Every ``ack_every``-th frame asks the page for an acknowledgement.
+        It is the run's next frame (``k``), due ``k / fps`` after the run's first
+        one. Every ``ack_every``-th frame asks the page for an acknowledgement.
         Returns the frame's sequence number.
         """
         with self._lock:
             self.sent += 1
-            seq = self.sent
+            seq, k = self.sent, self._k
+            self._k += 1
         self.send({"event": "frame", "seq": seq, "frame": int(frame), "items": items or [],
-                   "ack": seq % self.ack_every == 0}, buffers=[jpeg])
+                   "ack": seq % self.ack_every == 0, "run": self.run, "k": k,
+                   "fps": self.fps}, buffers=[jpeg])
         return seq
 
     def _on_front_msg(self, _widget, content, _buffers) -> None:
@@ -258,6 +346,11 @@ class CanvasFront(anywidget.AnyWidget):
         elif event == "ack":
             with self._lock:
                 self.acked = max(self.acked, int(content.get("seq", 0)))
+            frame = content.get("frame")
+            if frame is not None:
+                self.shown_frame = int(frame)
+                if self.on_shown is not None:
+                    self.on_shown(self.shown_frame)
         elif event == "stopped":
             frame = content.get("frame")
             self.drawn_frame = None if frame is None else int(frame)

@@ -49,7 +49,8 @@ PICK_RADIUS = 10.0  # canvas pixels within which a press grabs a point
 WHEEL_STEP = 1.25  # zoom factor per wheel notch
 JPEG_QUALITY = 80  # frames go to the page as JPEG (3-channel), as ipycanvas does
 PLAY_JPEG_QUALITY = 70  # while playing: a smaller message, faster to decode
-JPEG_CACHE = 96  # encoded frames kept (a loop of a short clip replays from here)
+JPEG_CACHE = 2000  # encoded frames kept (a replay or a loop reads them from here) ...
+JPEG_CACHE_BYTES = 64 << 20  # ... up to this many bytes (a 960x540 frame is ~30 kB)
 #: ipycanvas batches drawing through one module-level manager: one lock for all canvases
 _DRAW_LOCK = threading.RLock()
 #: line dash per frame status name of a contour (user frames solid)
@@ -100,6 +101,7 @@ class FrameCanvas:
         self._frame_buffer = np.empty((ch, cw, 3), np.uint8)
         self._jpeg: OrderedDict = OrderedDict()  # (frame, layer, viewport) -> bytes
         self._jpeg_lock = threading.Lock()
+        self._jpeg_bytes = 0
         self.session.prepare_frame = self.encode_play_frame
         self.redraw_count = 0
         self.wheel_events = 0
@@ -146,8 +148,7 @@ class FrameCanvas:
     # ------------------------------------------------------------------ drawing
     def _on_project_change(self, what: set[str]) -> None:
         if "pipeline" in what:
-            with self._jpeg_lock:
-                self._jpeg.clear()
+            self.clear_jpeg_cache()
         if what & {"frame", "layer", "pipeline"}:
             self.redraw()
         elif self.session.playing:
@@ -166,10 +167,7 @@ class FrameCanvas:
         picture for the browser.
         """
         playing = self.session.playing
-        if playing and self.front.streaming:  # the page draws the frame and its overlay itself
-            f = self.view.frame
-            self.front.send_frame(f, self.encode_play_frame(f), self.overlay_items(f, json=True))
-            self.redraw_count += 1
+        if playing and self.front.streaming:  # the player streams the frames (stream_frame)
             return
         with _DRAW_LOCK, hold_canvas():
             if playing:
@@ -185,6 +183,20 @@ class FrameCanvas:
                 self.draw_overlay()
                 self.draw_interaction()
         self.redraw_count += 1
+
+    def clear_jpeg_cache(self) -> None:
+        """Forget the encoded frames (they are made again when needed)."""
+        with self._jpeg_lock:
+            self._jpeg.clear()
+            self._jpeg_bytes = 0
+
+    def stream_frame(self, frame: int) -> int:
+        """Send ``frame`` (JPEG at the playback quality and its overlay items) to the page's
+        front, which plays it on its own clock; returns its sequence number."""
+        seq = self.front.send_frame(frame, self.encode_play_frame(frame),
+                                    self.overlay_items(frame, json=True))
+        self.redraw_count += 1
+        return seq
 
     def _jpeg_key(self, frame: int, quality: int):
         vp = self._viewport
@@ -209,8 +221,7 @@ class FrameCanvas:
                 self._jpeg.move_to_end(key)
                 return data
         image = self.project.display_image(f, layer=self.view.layer)
-        cw, ch = self._viewport.canvas_size
-        view = self._viewport.render(image, out=np.empty((ch, cw, 3), np.uint8))
+        view = self._viewport.render(image, share=True)  # no copy when shown as it is
         ok, buf = cv2.imencode(
             ".jpg", cv2.cvtColor(view, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, int(quality)]
         )
@@ -218,9 +229,11 @@ class FrameCanvas:
             raise RuntimeError("JPEG encoding of the frame failed")
         data = buf.tobytes()
         with self._jpeg_lock:
-            self._jpeg[key] = data
-            while len(self._jpeg) > JPEG_CACHE:
-                self._jpeg.popitem(last=False)
+            if key not in self._jpeg:
+                self._jpeg[key] = data
+                self._jpeg_bytes += len(data)
+            while len(self._jpeg) > JPEG_CACHE or self._jpeg_bytes > JPEG_CACHE_BYTES:
+                self._jpeg_bytes -= len(self._jpeg.popitem(last=False)[1])
         return data
 
     def draw_frame(self) -> None:

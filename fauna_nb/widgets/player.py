@@ -7,7 +7,10 @@ for the pause click. The next frame is prepared (decoded and JPEG-encoded)
 while the player waits for its time. With a ``lag`` callback (frames sent but
 not yet acknowledged by the browser), at most ``max_in_flight`` frames are on
 their way, so a slow page never builds a backlog and a pause stops the
-picture within a frame. :meth:`pause` stops it before the next frame and waits
+picture within a frame. With ``pace=False`` the player does not wait for each
+frame's time (a page that plays the frames on its own clock times them): it
+sends as fast as ``lag`` allows, and at the clip's end it waits for the page to
+show what it holds. :meth:`pause` stops it before the next frame and waits
 for the thread.
 
 The player imports no widget library: the studio gives it the callbacks.
@@ -44,6 +47,8 @@ class Player:
         ``lag()`` -> frames shown but not yet acknowledged by the page.
     max_in_flight : int
         Wait (up to ``stall_s``) while ``lag()`` exceeds this.
+    pace : bool
+        Wait for each frame's time (True); False: only for ``lag``.
 
     Attributes
     ----------
@@ -65,6 +70,7 @@ class Player:
         lag: Callable[[], int] | None = None,
         max_in_flight: int = 1,
         stall_s: float = 0.5,
+        pace: bool = True,
     ):
         if int(n_frames) < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames!r}")
@@ -79,6 +85,7 @@ class Player:
         self.lag = lag
         self.max_in_flight = int(max_in_flight)
         self.stall_s = float(stall_s)
+        self.pace = bool(pace)
         self.frame = 0
         self.waited = 0.0  # seconds the last run waited for the page
         self.shown = 0
@@ -121,6 +128,9 @@ class Player:
                 nxt = frame + 1
                 if nxt >= self.n_frames:
                     if not self.loop:
+                        if not self.pace and self.lag is not None:
+                            # the page still holds frames ahead: let it show them
+                            self._stop.wait(min(2.0, (self.lag() + 2) / self.fps + 0.2))
                         break
                     nxt = 0
                 if self.prepare is not None:
@@ -138,7 +148,7 @@ class Player:
                         t0 += waited - period
                 due = t0 + (k + 1) * period
                 wait = due - time.perf_counter()
-                if wait > 0 and self._stop.wait(wait):
+                if self.pace and wait > 0 and self._stop.wait(wait):
                     break
                 if self._stop.is_set():
                     break

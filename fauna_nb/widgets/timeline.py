@@ -30,8 +30,9 @@ PLAY_REFRESH_S = 0.5
 #: MAX_IN_FLIGHT frames are unacknowledged
 ACK_EVERY = 2
 MAX_IN_FLIGHT = 3
-#: frames in flight while streaming through the canvas's front (which asks for an
-#: acknowledgement every canvas_front.ACK_EVERY-th frame and drops late frames itself)
+#: frames ahead while streaming through the canvas's front (which plays them on its own
+#: clock and acknowledges every canvas_front.ACK_EVERY-th frame once shown): about half a
+#: second of video buffered in the page
 STREAM_MAX_IN_FLIGHT = 12
 
 __all__ = ["Timeline", "marks_svg"]
@@ -125,6 +126,7 @@ class Timeline:
         self._ack_seq: int | None = None
         self._ack.observe(self._on_ack, names="value")
         self.front = None  # the frame canvas's CanvasFront (attach_canvas)
+        self.canvas = None
         self._front_link = None
         self._user_pause = False
         self.player = Player(
@@ -173,6 +175,8 @@ class Timeline:
         if self._front_link is not None:
             self._front_link.unlink()
         self.front = front
+        self.canvas = canvas
+        front.on_shown = self._on_page_shown
         front.playing = bool(self.play_button.value)
         self._front_link = W.jslink((self.play_button, "value"), (front, "playing"))
 
@@ -184,8 +188,12 @@ class Timeline:
             self.play_button.icon = "pause"
             if self.front is not None:
                 self.front.drawn_frame = None
-            self.player.max_in_flight = (
-                STREAM_MAX_IN_FLIGHT if self._streaming() else MAX_IN_FLIGHT)
+            streaming = self._streaming()
+            # streamed, the page plays the frames on its own clock: the kernel sends ahead
+            self.player.pace = not streaming
+            self.player.max_in_flight = STREAM_MAX_IN_FLIGHT if streaming else MAX_IN_FLIGHT
+            if streaming:
+                self.front.start_run(self.project.video.fps)
             self.session.set_playing(True)
             self.player.play(start)
         else:
@@ -213,6 +221,10 @@ class Timeline:
                 encode(frame)
 
     def _show_playing(self, frame: int) -> None:
+        if not self.player.pace:  # streamed: sent ahead; the view follows the page (_on_page_shown)
+            with self.view.reporting_errors():
+                self.canvas.stream_frame(frame)
+            return
         with self.view.reporting_errors():
             self.view.set_frame(frame)
         if self._streaming():
@@ -221,9 +233,18 @@ class Timeline:
         if self._seq % ACK_EVERY == 0:
             self._sent.value = self._seq
 
+    def _on_page_shown(self, frame: int) -> None:
+        """The page showed ``frame`` (an acknowledgement while streaming): the view follows."""
+        if self.session.playing and not self.player.pace and frame != self.view.frame:
+            with self.view.reporting_errors():
+                self.view.set_frame(frame)
+
     def _on_player_stop(self, frame: int) -> None:
+        streamed = not self.player.pace
         shown = self.front.drawn_frame if self._streaming() else None
-        if self._user_pause and shown is not None and shown != self.view.frame:
+        if streamed and not self._user_pause and shown is None:
+            shown = frame  # the clip's end: the page showed it
+        if (self._user_pause or streamed) and shown is not None and shown != self.view.frame:
             # the page stopped drawing at the click: stay on the frame it shows
             with self.view.reporting_errors():
                 self.view.set_frame(shown)

@@ -101,7 +101,8 @@ class Viewport:
         y0 = float(np.clip(v.y0, 0.0, max(0.0, v.image_size[1] - vis_h)))
         return dataclasses.replace(v, x0=x0, y0=y0)
 
-    def render(self, image: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def render(self, image: np.ndarray, out: np.ndarray | None = None, *,
+               share: bool = False) -> np.ndarray:
         """The visible part of ``image`` resampled to the canvas size.
 
         Parameters
@@ -109,6 +110,9 @@ class Viewport:
         image : ndarray, shape (h, w) or (h, w, 3), uint8
         out : ndarray, optional
             Preallocated output of shape ``(canvas_h, canvas_w, channels)``.
+        share : bool
+            Return ``image`` itself (not a copy) when it is shown as it is (RGB,
+            canvas-sized, not zoomed or panned).
 
         Returns
         -------
@@ -120,6 +124,9 @@ class Viewport:
         )
         if image.ndim == 2:
             image = cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
+        if self.zoom == 1.0 and self.x0 == 0 and self.y0 == 0 and image.shape[:2] == (ch, cw) \
+                and share:
+            return image
         if out is None:
             out = np.empty((ch, cw, 3), np.uint8)
         if self.zoom == 1.0 and self.x0 == 0 and self.y0 == 0 and image.shape[:2] == (ch, cw):

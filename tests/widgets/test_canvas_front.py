@@ -73,10 +73,21 @@ def test_front_counts_frames_in_flight_and_remembers_the_drawn_one():
     s2 = front.send_frame(5, b"\xff\xd8c")
     assert front.lag == 2 and s2 == s1 + 1
     assert [c["ack"] for c, _ in sent] == [False, True, False]  # every 2nd frame
-    assert sent[-1][0] == {"event": "frame", "seq": s2, "frame": 5, "items": [], "ack": False}
+    assert sent[-1][0] == {"event": "frame", "seq": s2, "frame": 5, "items": [], "ack": False,
+                           "run": 0, "k": 2, "fps": 24.0}
     assert sent[-1][1] == [b"\xff\xd8c"]
+    shown = []
+    front.on_shown = shown.append
     front._on_front_msg(front, {"event": "ack", "seq": s1, "frame": 4}, [])
     assert front.lag == 1 and front.drawn_frame is None
+    assert front.shown_frame == 4 and shown == [4]
+    # a new run (play click): frames timed from its first one; what was in flight is dropped
+    assert front.start_run(12.5) == 1 and front.lag == 0
+    front.send_frame(9, b"\xff\xd8e")
+    assert {k: sent[-1][0][k] for k in ("run", "k", "fps", "frame")} == {
+        "run": 1, "k": 0, "fps": 12.5, "frame": 9}
+    with pytest.raises(ValueError, match="fps"):
+        front.start_run(0)
     front._on_front_msg(front, {"event": "stopped", "frame": 4}, [])
     assert front.drawn_frame == 4
     front.send_frame(6, b"\xff\xd8d")

@@ -12,7 +12,8 @@ CSS class. In the page it
   "dy", "x", "y"}`` (pointer in canvas pixels) to Python, which zooms;
   otherwise it keeps the event from ipycanvas, and the page scrolls;
 * plays the frames sent while playing (:meth:`CanvasFront.send_frame`: the
-  JPEG in a binary buffer, the overlay as a short list of drawing items) on
+  JPEG in a binary buffer, the overlay as a short list of drawing items; a
+  few frames to a message) on
   its own clock: the kernel sends frames ahead of their time (frame ``k`` of a
   run is due ``k / fps`` seconds after the run's start, plus a short lead),
   the page decodes up to ``MAX_DECODED`` of them ahead, off the main thread
@@ -47,7 +48,7 @@ import traitlets
 __all__ = ["ACK_EVERY", "CanvasFront", "FRONT_ESM"]
 
 #: the page acknowledges every ACK_EVERY-th streamed frame
-ACK_EVERY = 6
+ACK_EVERY = 12
 
 FRONT_ESM = r"""
 const MAX_DECODED = 4;   // frames decoded ahead (off the main thread), each a bitmap
@@ -194,6 +195,10 @@ export default {
       if (tick === null && queue.length) tick = requestAnimationFrame(step);
     };
     const onMsg = (msg, buffers) => {
+      if (msg && msg.event === "frames") {  // a batch: one message, several frames
+        msg.frames.forEach((m, i) => onMsg({ event: "frame", ...m }, [buffers[i]]));
+        return;
+      }
       if (!msg || msg.event !== "frame") return;
       // after the pause click (linked in the page), or a frame of an earlier run: dropped
       if (!model.get("playing") || msg.run < run) {
@@ -292,6 +297,7 @@ class CanvasFront(anywidget.AnyWidget):
         self.run = 0
         self.fps = 24.0
         self._k = 0
+        self._pending: list = []
         self.stream = True
         self.ack_every = ACK_EVERY
         self._lock = threading.Lock()
@@ -318,24 +324,43 @@ class CanvasFront(anywidget.AnyWidget):
             self.run += 1
             self.fps = float(fps)
             self._k = 0
+            self._pending = []
             self.acked = self.sent  # what an earlier run left in flight is dropped
             return self.run
 
-    def send_frame(self, frame: int, jpeg: bytes, items: list[dict] | None = None) -> int:
+    def send_frame(self, frame: int, jpeg: bytes, items: list[dict] | None = None, *,
+                   batch: int = 1) -> int:
         """Send a frame (JPEG bytes, drawn over the whole canvas) and its overlay items.
 
         It is the run's next frame (``k``), due ``k / fps`` after the run's first
         one. Every ``ack_every``-th frame asks the page for an acknowledgement.
-        Returns the frame's sequence number.
+        With ``batch > 1`` frames are kept until ``batch`` of them go in one
+        message (each message costs the page more than the frame it carries);
+        :meth:`flush` sends what is kept. Returns the frame's sequence number.
         """
         with self._lock:
             self.sent += 1
             seq, k = self.sent, self._k
             self._k += 1
-        self.send({"event": "frame", "seq": seq, "frame": int(frame), "items": items or [],
-                   "ack": seq % self.ack_every == 0, "run": self.run, "k": k,
-                   "fps": self.fps}, buffers=[jpeg])
+            self._pending.append(({"seq": seq, "frame": int(frame), "items": items or [],
+                                   "ack": seq % self.ack_every == 0, "run": self.run, "k": k,
+                                   "fps": self.fps}, jpeg))
+            full = len(self._pending) >= batch
+        if full:
+            self.flush()
         return seq
+
+    def flush(self) -> None:
+        """Send the frames kept by :meth:`send_frame` (one message: one frame as
+        ``{"event": "frame", ...}``, more as ``{"event": "frames", "frames": [...]}``)."""
+        with self._lock:
+            pending, self._pending = self._pending, []
+        if len(pending) == 1:
+            meta, jpeg = pending[0]
+            self.send({"event": "frame", **meta}, buffers=[jpeg])
+        elif pending:
+            self.send({"event": "frames", "frames": [m for m, _ in pending]},
+                      buffers=[j for _, j in pending])
 
     def _on_front_msg(self, _widget, content, _buffers) -> None:
         event = content.get("event") if isinstance(content, dict) else None

@@ -190,11 +190,12 @@ class FrameCanvas:
             self._jpeg.clear()
             self._jpeg_bytes = 0
 
-    def stream_frame(self, frame: int) -> int:
+    def stream_frame(self, frame: int, batch: int = 1) -> int:
         """Send ``frame`` (JPEG at the playback quality and its overlay items) to the page's
-        front, which plays it on its own clock; returns its sequence number."""
+        front, which plays it on its own clock, ``batch`` frames to a message (see
+        :meth:`CanvasFront.send_frame`); returns its sequence number."""
         seq = self.front.send_frame(frame, self.encode_play_frame(frame),
-                                    self.overlay_items(frame, json=True))
+                                    self.overlay_items(frame, json=True), batch=batch)
         self.redraw_count += 1
         return seq
 

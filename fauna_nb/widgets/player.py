@@ -49,6 +49,9 @@ class Player:
         Wait (up to ``stall_s``) while ``lag()`` exceeds this.
     pace : bool
         Wait for each frame's time (True); False: only for ``lag``.
+    flush : callable, optional
+        ``flush()`` before the player waits for the page (frames shown in
+        batches go out) and after the last frame.
 
     Attributes
     ----------
@@ -71,6 +74,7 @@ class Player:
         max_in_flight: int = 1,
         stall_s: float = 0.5,
         pace: bool = True,
+        flush: Callable[[], None] | None = None,
     ):
         if int(n_frames) < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames!r}")
@@ -86,6 +90,7 @@ class Player:
         self.max_in_flight = int(max_in_flight)
         self.stall_s = float(stall_s)
         self.pace = bool(pace)
+        self.flush = flush
         self.frame = 0
         self.waited = 0.0  # seconds the last run waited for the page
         self.shown = 0
@@ -128,6 +133,8 @@ class Player:
                 nxt = frame + 1
                 if nxt >= self.n_frames:
                     if not self.loop:
+                        if self.flush is not None:
+                            self.flush()
                         if not self.pace and self.lag is not None:
                             # the page still holds frames ahead: let it show them
                             self._stop.wait(min(2.0, (self.lag() + 2) / self.fps + 0.2))
@@ -136,6 +143,8 @@ class Player:
                 if self.prepare is not None:
                     self.prepare(nxt)
                 if self.lag is not None:
+                    if self.flush is not None and self.lag() > self.max_in_flight:
+                        self.flush()
                     t_wait = time.perf_counter()
                     # a page that stopped answering gets one frame per stall_s
                     while self.lag() > self.max_in_flight and not self._stop.is_set():

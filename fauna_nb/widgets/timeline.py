@@ -31,9 +31,12 @@ PLAY_REFRESH_S = 0.5
 ACK_EVERY = 2
 MAX_IN_FLIGHT = 3
 #: frames ahead while streaming through the canvas's front (which plays them on its own
-#: clock and acknowledges every canvas_front.ACK_EVERY-th frame once shown): about half a
-#: second of video buffered in the page
-STREAM_MAX_IN_FLIGHT = 12
+#: clock and acknowledges every canvas_front.ACK_EVERY-th frame once shown): up to a second
+#: of video buffered in the page (each acknowledgement costs JupyterLab a kernel status
+#: update: busy, idle, favicon)
+STREAM_MAX_IN_FLIGHT = 24
+#: frames to a message while streaming (a message costs the page more than a frame)
+STREAM_BATCH = 4
 
 __all__ = ["Timeline", "marks_svg"]
 
@@ -132,6 +135,7 @@ class Timeline:
         self.player = Player(
             n, fps, self._show_playing, on_stop=self._on_player_stop,
             prepare=self._prepare, lag=self._lag, max_in_flight=MAX_IN_FLIGHT,
+            flush=self._flush,
         )
         self.play_button.observe(self._on_play_toggle, names="value")
         self.loop.observe(lambda c: setattr(self.player, "loop", bool(c["new"])), names="value")
@@ -223,7 +227,7 @@ class Timeline:
     def _show_playing(self, frame: int) -> None:
         if not self.player.pace:  # streamed: sent ahead; the view follows the page (_on_page_shown)
             with self.view.reporting_errors():
-                self.canvas.stream_frame(frame)
+                self.canvas.stream_frame(frame, batch=STREAM_BATCH)
             return
         with self.view.reporting_errors():
             self.view.set_frame(frame)
@@ -232,6 +236,10 @@ class Timeline:
         self._seq += 1
         if self._seq % ACK_EVERY == 0:
             self._sent.value = self._seq
+
+    def _flush(self) -> None:
+        if self.front is not None and not self.player.pace:
+            self.front.flush()
 
     def _on_page_shown(self, frame: int) -> None:
         """The page showed ``frame`` (an acknowledgement while streaming): the view follows."""

@@ -86,18 +86,24 @@ def served(tmp_path):
     return tmp_path
 
 
-def _click_and_check(page) -> None:
-    dots = page.locator(".fauna-curves .dot")
-    dots.nth(23).wait_for(timeout=60_000)
-    assert dots.count() == 24
+def _click_dot(page, dots, n_dots: int, index: int, expect: str) -> None:
+    """Wait for ``n_dots`` dots, click dot ``index``, wait for ``expect`` in the picked label."""
+    dots.nth(n_dots - 1).wait_for(timeout=60_000)
     assert not widget_errors(page), widget_errors(page)
-    dots.nth(7).scroll_into_view_if_needed()
-    dots.nth(7).click(force=True)
+    dots.nth(index).scroll_into_view_if_needed()
+    dots.nth(index).click(force=True)
     page.wait_for_function(
-        "() => [...document.querySelectorAll('.fauna-picked')].some("
-        "e => e.textContent.includes('picked: 107'))",
+        "(s) => [...document.querySelectorAll('.fauna-picked')].some("
+        "e => e.textContent.includes(s))",
+        arg=expect,
         timeout=20_000,
     )
+
+
+def _click_and_check(page) -> None:
+    dots = page.locator(".fauna-curves .dot")
+    _click_dot(page, dots, 24, 7, "picked: 107")
+    assert dots.count() == 24
 
 
 def _run_and_check(served, kind: str, notebook: str, check) -> None:
@@ -124,15 +130,7 @@ def _click_in_studio(page) -> None:
     tab.scroll_into_view_if_needed()
     tab.click()
     dots = page.locator(".fauna-studio .fauna-curves .dot")
-    dots.nth(35).wait_for(timeout=60_000)  # 3 curves x 12 samples
-    assert not widget_errors(page), widget_errors(page)
-    dots.nth(5).scroll_into_view_if_needed()
-    dots.nth(5).click(force=True)
-    page.wait_for_function(
-        "() => [...document.querySelectorAll('.fauna-picked')].some("
-        "e => e.textContent.includes('frame: 5'))",
-        timeout=20_000,
-    )
+    _click_dot(page, dots, 36, 5, "frame: 5")  # 3 curves x 12 samples
 
 
 @pytest.mark.parametrize("kind", ["lab", "notebook", "voila"])

@@ -24,10 +24,20 @@ class FakePage:
         self.sent = []
         self.drawn = None
         self.drawing = True
+        self.messages = 0
         front.send = self.receive
         front._on_front_msg(front, {"event": "ready"}, [])
 
     def receive(self, content, buffers=None):
+        if content.get("event") == "frames":  # a batch: the frames one by one
+            self.messages += 1
+            for meta, buf in zip(content["frames"], buffers, strict=True):
+                self._frame({"event": "frame", **meta}, [buf])
+            return
+        self.messages += 1
+        self._frame(content, buffers)
+
+    def _frame(self, content, buffers):
         self.sent.append((content, buffers))
         if content.get("ack"):
             self.front._on_front_msg(self.front, {"event": "ack", "seq": content["seq"],
@@ -97,6 +107,28 @@ def test_front_counts_frames_in_flight_and_remembers_the_drawn_one():
     assert not front.streaming
 
 
+def test_frames_go_in_batches_and_flush_sends_the_rest():
+    front = CanvasFront("fauna-fc-batch")
+    sent = []
+    front.send = lambda content, buffers=None: sent.append((content, buffers))
+    front._on_front_msg(front, {"event": "ready"}, [])
+    front.start_run(24.0)
+    for f in range(5):
+        front.send_frame(f, bytes([f]), batch=3)
+    assert len(sent) == 1 and sent[0][0]["event"] == "frames"
+    assert [m["frame"] for m in sent[0][0]["frames"]] == [0, 1, 2]
+    assert [m["k"] for m in sent[0][0]["frames"]] == [0, 1, 2]
+    assert sent[0][1] == [b"\x00", b"\x01", b"\x02"]
+    assert front.lag == 5  # kept frames count as in flight
+    front.flush()
+    assert [c["event"] for c, _ in sent] == ["frames", "frames"] and len(sent[1][1]) == 2
+    front.send_frame(7, b"\x07", batch=3)
+    front.flush()  # a single frame goes as a plain frame message
+    assert sent[-1][0]["event"] == "frame" and sent[-1][0]["frame"] == 7
+    front.flush()
+    assert len(sent) == 3  # nothing kept: nothing sent
+
+
 def test_front_needs_a_css_class():
     with pytest.raises(ValueError, match="CSS class"):
         CanvasFront("")
@@ -144,5 +176,21 @@ def test_playing_streams_frames_and_a_pause_stays_on_the_frame_the_page_shows(st
     content, buffers = page.sent[0]
     assert content["frame"] == 1 and buffers[0][:2] == b"\xff\xd8"  # a JPEG
     assert [c["frame"] for c, _ in page.sent[:4]] == [1, 2, 3, 4]
+    assert [c["k"] for c, _ in page.sent[:4]] == [0, 1, 2, 3]  # timed from the run's start
+    assert page.messages < len(page.sent)  # several frames to a message
     assert any(it["op"] == "lines" for it in content["items"])
+    assert p.view.errors == []
+
+
+def test_streamed_view_follows_the_page_and_ends_on_the_last_frame(studio):
+    page = FakePage(studio.canvas.front)
+    tl = studio.timeline
+    p = studio.project
+    n = len(p.video)
+    studio.view.set_frame(n - 40)
+    tl.play_button.value = True
+    # the view follows the page's acknowledgements while playing
+    assert _wait(lambda: p.view.frame > n - 40 and studio.session.playing)
+    assert _wait(lambda: not tl.player.playing and not tl.play_button.value)
+    assert p.view.frame == n - 1 and page.sent[-1][0]["frame"] == n - 1
     assert p.view.errors == []

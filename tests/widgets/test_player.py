@@ -68,3 +68,24 @@ def test_bad_arguments():
         Player(10, 0.0, print)
     with pytest.raises(ValueError, match="n_frames"):
         Player(0, 24.0, print)
+
+
+def test_unpaced_player_sends_ahead_flushes_and_lets_the_page_finish():
+    shown, flushed = [], []
+    acked = [0]
+    stopped = []
+    p = Player(30, 1.0, shown.append, lag=lambda: len(shown) - acked[0], max_in_flight=4,
+               stall_s=5.0, pace=False, flush=lambda: flushed.append(len(shown)),
+               on_stop=stopped.append)
+    p.play(0)
+    # at 1 frame/s a paced player would need 5 s: this one fills the window at once
+    assert _wait(lambda: len(shown) == 5, timeout=1.0)
+    time.sleep(0.05)
+    assert len(shown) == 5 and flushed and flushed[-1] == 5  # flushed, then waits for the page
+    acked[0] = 29
+    assert _wait(lambda: len(shown) == 29, timeout=2.0)
+    # the clip's end: flushed, then the player waits for the page to show what it holds
+    time.sleep(0.1)
+    assert not stopped and p.playing
+    acked[0] = 29 + 5
+    assert _wait(lambda: stopped, timeout=3.0) and stopped == [29]

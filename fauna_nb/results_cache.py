@@ -253,6 +253,7 @@ def _write_entry(folder: Path, key: str, doc: dict, out_dir: Path | None,
             dest.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(out_dir / rel, dest)
         (tmp / "result.json").write_text(json.dumps(doc, allow_nan=False), encoding="utf-8")
+        tmp.chmod(0o755)  # mkdtemp's folder is private; an entry is readable like its files
         final = folder / key
         if final.exists():
             shutil.rmtree(final, ignore_errors=True)

@@ -60,10 +60,18 @@ if _why_not:
     pytestmark.append(pytest.mark.skip(reason=_why_not))
 
 
+@pytest.fixture(scope="module")
+def results_folder(tmp_path_factory):
+    """One results cache for the quickstart runs of this module (fauna_nb.results_cache)."""
+    return tmp_path_factory.mktemp("results-cache")
+
+
 @pytest.fixture
-def served(tmp_path):
-    """A folder holding a copy of the quickstart notebook."""
+def served(tmp_path, results_folder, monkeypatch):
+    """A folder holding a copy of the quickstart notebook; its servers' kernels use one
+    results cache, as on Binder, so the stride is computed by the first front end only."""
     shutil.copy(REPO / "notebooks" / NOTEBOOK, tmp_path / NOTEBOOK)
+    monkeypatch.setenv("FAUNA_NB_RESULTS_CACHE", str(results_folder))
     return tmp_path
 
 

@@ -143,10 +143,12 @@ def playback_kernel_side(n: int = 60) -> None:
         t_enc.append(t1 - t0)
     front = studio.canvas.front
     front.ready = True  # as if a page had loaded it: frames go to the front (no page listens)
+    front.send = lambda *_a, **_k: None
+    front.start_run(project.video.fps)
     t_stream = []
     for f in frames:
         t1 = time.perf_counter()
-        project.set_frame(f)
+        studio.canvas.stream_frame(f, batch=4)  # what the player does for each frame
         t_stream.append(time.perf_counter() - t1)
     front.ready = False
     studio.session.playing = False
@@ -160,7 +162,8 @@ def playback_kernel_side(n: int = 60) -> None:
             ["playing: encode ahead (JPEG, OpenCV)", f"{enc:.1f} ms", ""],
             ["playing: show (one layer, others wait)", f"{show:.1f} ms",
              f"{1e3 / (enc + show):.0f}"],
-            ["playing, streamed: show (JPEG + overlay items to the front)", f"{stream:.1f} ms",
+            ["playing, streamed: send (overlay items + the JPEG made ahead, 4 to a message)",
+             f"{stream:.1f} ms",
              f"{1e3 / (enc + stream):.0f}"],
             ["JPEG 960x540 by PIL (ipycanvas put_image_data)", f"{t_pil:.1f} ms", ""],
             ["JPEG 960x540 by OpenCV (the studio)", f"{t_cv:.1f} ms", ""],

@@ -162,7 +162,7 @@ def playback_kernel_side(n: int = 60) -> None:
             ["playing: encode ahead (JPEG, OpenCV)", f"{enc:.1f} ms", ""],
             ["playing: show (one layer, others wait)", f"{show:.1f} ms",
              f"{1e3 / (enc + show):.0f}"],
-            ["playing, streamed: send (overlay items + the JPEG made ahead, 4 to a message)",
+            ["playing, streamed: encode (q70) + overlay items + send, 4 to a message",
              f"{stream:.1f} ms",
              f"{1e3 / (enc + stream):.0f}"],
             ["JPEG 960x540 by PIL (ipycanvas put_image_data)", f"{t_pil:.1f} ms", ""],

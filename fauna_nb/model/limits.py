@@ -403,6 +403,18 @@ def _rows_finite(angles):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _scratch():  # pragma: no cover - compiled
+    """Work arrays of the row kernels: a rotation (3, 3), a swing (3, 3), a direction (3,)."""
+    return np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_joint(joint, row):  # pragma: no cover - compiled
+    """The joint of a row: ``joint[row]``, or 0 when ``joint`` is empty (one joint for all)."""
+    return 0 if joint.shape[0] == 0 else joint[row]
+
+
+@numba.njit(cache=True, nogil=True)
 def _project_rows(angles, joint, axes, flags, fpar, geom, tol, out):  # pragma: no cover
     """Project rows of ``angles`` (joint ``joint[row]``, or 0 if ``joint`` is empty).
 
@@ -410,16 +422,13 @@ def _project_rows(angles, joint, axes, flags, fpar, geom, tol, out):  # pragma: 
     """
     if not _rows_finite(angles):
         return False
-    m = np.empty((3, 3))
-    s = np.empty((3, 3))
-    d = np.empty(3)
+    m, s, d = _scratch()
     dp = np.empty(3)
     x = np.empty(3)
     y = np.empty(3)
     zero = np.zeros(3)
-    single = joint.shape[0] == 0
     for row in range(angles.shape[0]):
-        j = 0 if single else joint[row]
+        j = _row_joint(joint, row)
         for r in range(3):
             x[r] = angles[row, r]
         if j >= 0:
@@ -434,13 +443,10 @@ def _inside_rows(angles, joint, axes, flags, fpar, geom, tol, out):  # pragma: n
     """Inside flags of rows of ``angles``; False return if an angle is not finite."""
     if not _rows_finite(angles):
         return False
-    m = np.empty((3, 3))
-    s = np.empty((3, 3))
-    d = np.empty(3)
+    m, s, d = _scratch()
     x = np.empty(3)
-    single = joint.shape[0] == 0
     for row in range(angles.shape[0]):
-        j = 0 if single else joint[row]
+        j = _row_joint(joint, row)
         if j < 0:
             out[row] = True
             continue
@@ -452,9 +458,7 @@ def _inside_rows(angles, joint, axes, flags, fpar, geom, tol, out):  # pragma: n
 
 @numba.njit(cache=True, nogil=True)
 def _direction_twist_rows(angles, axes, dirs, twists):  # pragma: no cover - compiled
-    m = np.empty((3, 3))
-    s = np.empty((3, 3))
-    d = np.empty(3)
+    m, s, d = _scratch()
     for row in range(angles.shape[0]):
         _euler_to_matrix(angles[row], axes, m)
         twists[row] = _direction_twist(m, d, s)

@@ -50,21 +50,26 @@ __all__ = ["HORSE_JOINTS", "HUMAN_JOINTS", "horse_joint_angles", "human_joint_an
 # names (their joint centres) with the leg prefix, "end:<seg>" for a segment's distal end.
 # The flexor side is "caudal" (the angle opening backward, palmar/plantar for the distal
 # limb) or "cranial" (opening forward, dorsal below the carpus/hock).
+def _digit(above: str) -> dict:
+    """The fetlock, pastern and coffin joints below the carpus or the hock (``above``)."""
+    return {
+        "fetlock": (above, "fetlock", "pastern", "caudal"),
+        "pastern": ("fetlock", "pastern", "coffin", "caudal"),
+        "coffin": ("pastern", "coffin", "end:coffin", "caudal"),
+    }
+
+
 _FORE = {
     "shoulder": ("scapula", "shoulder", "elbow", "caudal"),
     "elbow": ("shoulder", "elbow", "carpus", "cranial"),
     "carpus": ("elbow", "carpus", "fetlock", "caudal"),
-    "fetlock": ("carpus", "fetlock", "pastern", "caudal"),
-    "pastern": ("fetlock", "pastern", "coffin", "caudal"),
-    "coffin": ("pastern", "coffin", "end:coffin", "caudal"),
+    **_digit("carpus"),
 }
 _HIND = {
     "hip": ("tuber_coxae", "hip", "stifle", "cranial"),
     "stifle": ("hip", "stifle", "hock", "caudal"),
     "hock": ("stifle", "hock", "fetlock", "cranial"),
-    "fetlock": ("hock", "fetlock", "pastern", "caudal"),
-    "pastern": ("fetlock", "pastern", "coffin", "caudal"),
-    "coffin": ("pastern", "coffin", "end:coffin", "caudal"),
+    **_digit("hock"),
 }
 
 #: Per joint of each horse leg: (proximal point, joint, distal point, flexor side).

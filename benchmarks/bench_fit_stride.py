@@ -64,14 +64,15 @@ def _targets(tr, pts, k):
     return {n: pts[k, j] for j, n in enumerate(tr.bodyparts) if np.all(np.isfinite(pts[k, j]))}
 
 
-def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds):
+def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds, skeletons=None):
     from fauna_nb import data
     from fauna_nb.capture.fit import _x_box, target_residuals
     from fauna_nb.demo import _cyclic_events, _cyclic_gap, _drop_short_stances
     from fauna_nb.model.geometry import landmark_positions
 
     n = len(labels)
-    per = np.array([np.mean(list(target_residuals(sk, poses[i], cams[i],
+    sks = [sk] * n if skeletons is None else skeletons
+    per = np.array([np.mean(list(target_residuals(sks[i], poses[i], cams[i],
                                                   _targets(tr, pts, i)).values()))
                     for i in range(n)])
     is_key = np.isin(np.arange(n), keys)
@@ -135,8 +136,12 @@ def _pull(sk, key_fits, keys, cam, tr, pts, n, mode):
     return poses, time.perf_counter() - t0
 
 
-def _refit(sk, poses, keys, cam, tr, pts, n, mode):
-    """Every between pose refitted to its frame's keypoints by fit_keyframe from ``poses``."""
+def _refit(sk, poses, keys, cam, tr, pts, n, mode, skin=None):
+    """Every between pose refitted to its frame's keypoints by fit_keyframe from ``poses``.
+
+    Returns the poses, every frame's skeleton (``sk``, or with the frame's skin slides
+    when ``skin``) and the seconds.
+    """
     from fauna_nb.capture.fit import fit_keyframe
 
     track = np.array(pts, dtype=float)
@@ -148,15 +153,17 @@ def _refit(sk, poses, keys, cam, tr, pts, n, mode):
                 full[:, j, c] = np.interp(np.arange(n + 1), kk, full[kk, j, c])
         track = full[:n]
     out = list(poses)
+    sks = [sk] * n
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for i in range(n):
             if i in keys:
                 continue
-            out[i] = fit_keyframe(sk, _targets(tr, track, i), pose=poses[i], starts={},
-                                  camera=cam, fit_camera=False, warn_px=None).pose
-    return out, time.perf_counter() - t0
+            f = fit_keyframe(sk, _targets(tr, track, i), pose=poses[i], starts={},
+                             camera=cam, fit_camera=False, warn_px=None, skin=skin)
+            out[i], sks[i] = f.pose, f.skeleton
+    return out, sks, time.perf_counter() - t0
 
 
 def main(argv=None):
@@ -219,11 +226,29 @@ def main(argv=None):
                               pts, labels, keys, sec + t_sub))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
             best = (rows[-1], sub.skeleton, poses)
-        poses, sec2 = _refit(sub.skeleton, poses, keys, cam, tr, pts, n, mode)
+        poses, _, sec2 = _refit(sub.skeleton, poses, keys, cam, tr, pts, n, mode)
         rows.append(_evaluate(f"calibrated + pull + refit, {mode} kp", sub.skeleton, poses, cams,
                               tr, pts, labels, keys, sec + sec2 + t_sub))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
             best = (rows[-1], sub.skeleton, poses)
+    # the same with skin markers (fit_keyframe(skin=True)): the skin and outline landmarks
+    # slide against their bone points in every fitted frame (key frames and refits)
+    t0 = time.perf_counter()
+    subs = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
+                       fits=[fits[k] for k in keys], camera=cam, skin=True)
+    t_subs = time.perf_counter() - t0
+    print(f"subject calibration, skin markers: key-frame mean {subs.history[0]:.2f} -> "
+          f"{subs.mean_px:.2f} px ({t_subs:.0f} s)")
+    sfits = dict(zip(keys, subs.fits, strict=True))
+    for mode in ("annotated", "interpolated"):
+        poses, sec = _pull(subs.skeleton, sfits, keys, cam, tr, pts, n, mode)
+        poses, sks, sec2 = _refit(subs.skeleton, poses, keys, cam, tr, pts, n, mode, skin=True)
+        sks = [sfits[i].skeleton if i in sfits else sks[i] for i in range(n)]
+        rows.append(_evaluate(f"calibrated + pull + refit, skin, {mode} kp", subs.skeleton,
+                              poses, cams, tr, pts, labels, keys, sec + sec2 + t_subs,
+                              skeletons=sks))
+        if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
+            best = (rows[-1], subs.skeleton, poses)
     print()
     print("| run | all poses (px) | key (px) | between (px) | leg joints > 20 % at a bound | "
           "hoof event offset LF/RF/LH/RH (distinct poses) |")

@@ -25,7 +25,7 @@ with y down, world metres with Y up and Z toward the camera.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,7 @@ from fauna_nb.model.validation import check_pose, check_skeleton
 from .camera import Camera, OrthographicCamera
 
 __all__ = [
+    "HORSE10_SKIN_SLIDE",
     "PROPORTION_GROUPS",
     "FitTarget",
     "FitWarning",
@@ -464,6 +465,18 @@ _DISTAL_PRIOR = {"_pastern": 30.0, "_coffin": 20.0}
 
 _N_SCREENED = 6  # starts per appendage refined after screening by their raw residual
 _BEND_PRIOR = 30.0  # pixels per radian of whole-back bend
+_SKIN_MAX = 0.15  # m, largest skin slide of a skin marker
+
+#: Horse-10 landmarks that are skin (or outline) points over moving bone, with the standard
+#: deviation (m) of their slide against the bone for ``fit_keyframe(skin=True)``. Skin over
+#: the proximal limbs slides by several centimetres, up to about 10 cm, against the joint
+#: centres beneath it during locomotion (van Weeren, van den Bogert & Barneveld 1990,
+#: Equine Vet. J. Suppl. 9; 1992, J. Equine Vet. Sci. 12); distal to the carpus and the
+#: tarsus it barely moves, so the knees, hocks, fetlocks and hooves have no slide. The
+#: chest's and the flank's outline points (Girth, Stifle) are placed where the outline
+#: is, not on a bone point.
+HORSE10_SKIN_SLIDE = {"Shoulder": 0.04, "Midshoulder": 0.04, "Elbow": 0.04, "Girth": 0.04,
+                      "Wither": 0.03, "Hip": 0.03, "Stifle": 0.04, "Ischium": 0.03}
 
 
 class FitWarning(UserWarning):
@@ -491,6 +504,9 @@ class KeyframeFit:
         Group -> length factor (1 when not fitted).
     cost_per_start : dict
         Start name -> summed mean residual of the appendages fitted from it (pixels).
+    skin_slide : dict
+        Skin marker name -> its slide (3,) in world metres (X, Y; Z 0) in this frame
+        (``skin``); ``skeleton``'s landmarks include it.
     """
 
     pose: Pose
@@ -502,6 +518,7 @@ class KeyframeFit:
     start: str
     proportions: dict
     cost_per_start: dict
+    skin_slide: dict = field(default_factory=dict)
 
 
 def _x_box(skeleton: Skeleton, i: int) -> tuple[float, float]:
@@ -696,8 +713,14 @@ class _Problem:
     """Camera + trunk + appendage angles packed in one parameter vector."""
 
     def __init__(self, skeleton, tg, trunk_idx, fixed, prior, fit_cam, bend=True, image=None,
-                 groups=(), prop_stiffness=40.0, prop_bounds=(0.8, 1.25)):
+                 groups=(), prop_stiffness=40.0, prop_bounds=(0.8, 1.25), skin=None,
+                 skin_weight=3.0):
         self.sk = skeleton
+        # skin markers: a world (X, Y) slide per target, weight skin_weight px per its sd
+        skin = dict(skin or {})
+        self.skin_idx = np.array([k for k, t in enumerate(tg) if t.name in skin], dtype=np.intp)
+        self.skin_k = np.array([skin_weight / skin[tg[k].name] for k in self.skin_idx])
+        self.slides = {}
         # supersegment log-length factors solved with the pose (the individual's build)
         self.scaler = _ScaledFK(skeleton, groups, tg) if groups else None
         self.ng = len(groups)
@@ -748,15 +771,36 @@ class _Problem:
         # the camera's scale only: its offset and the root translation would be one gauge
         head = [np.log(cam.scale)] if self.fit_cam else []
         return np.concatenate([head, [trans[0], trans[1], rot[0, 0]], rot[self.segs, 0],
-                               np.zeros(len(self.bends)), np.zeros(self.ng)])
+                               np.zeros(len(self.bends)), np.zeros(self.ng),
+                               np.zeros(2 * len(self.skin_idx))])
 
     def bounds(self):
         nc = 1 if self.fit_cam else 0
+        ns = 2 * len(self.skin_idx)
         lo = np.concatenate([[-np.inf] * nc, [-np.inf] * 3, self.lo_a, self.lo_b,
-                             [self.prop_bounds[0]] * self.ng])
+                             [self.prop_bounds[0]] * self.ng, [-_SKIN_MAX] * ns])
         hi = np.concatenate([[np.inf] * nc, [np.inf] * 3, self.hi_a, self.hi_b,
-                             [self.prop_bounds[1]] * self.ng])
+                             [self.prop_bounds[1]] * self.ng, [_SKIN_MAX] * ns])
         return lo, hi
+
+    def split(self, x):
+        """(bends, log length factors, skin slides (n_skin, 2)) of a parameter vector."""
+        tail = len(x) - 2 * len(self.skin_idx)
+        nb, ng = len(self.bends), self.ng
+        return (x[tail - nb - ng:tail - ng], x[tail - ng:tail],
+                np.asarray(x[tail:]).reshape(-1, 2))
+
+    def model_pixels(self, x, cam, rot, trans):
+        """Projected model points ``(n_targets, 2)``, skin markers slid."""
+        _, logf, slide = self.split(x)
+        if self.scaler is not None:
+            w = self.scaler.points(logf, rot, trans)
+        else:
+            w = _world_points(self.sk, (rot, trans), self.tg)
+        proj = cam.project(w)
+        if len(self.skin_idx):
+            proj[self.skin_idx] += cam.scale * slide * [1.0, -1.0]
+        return proj
 
     def unpack(self, x, cam, rot0, trans0):
         k = 0
@@ -776,16 +820,10 @@ class _Problem:
 
     def residual(self, x, cam, rot0, trans0, theta0):
         cam, rot, trans = self.unpack(x, cam, rot0, trans0)
-        nb, ng = len(self.bends), self.ng
-        logf = x[len(x) - ng:] if ng else np.zeros(0)
-        if self.scaler is not None:
-            w = self.scaler.points(logf, rot, trans)
-        else:
-            w = _world_points(self.sk, (rot, trans), self.tg)
-        d = cam.project(w) - self.px
-        bend = x[len(x) - nb - ng:len(x) - ng] if nb else np.zeros(0)
+        bend, logf, slide = self.split(x)
+        d = self.model_pixels(x, cam, rot, trans) - self.px
         parts = [d.ravel(), self.prior * (rot[self.segs, 0] - theta0), _BEND_PRIOR * bend,
-                 self.prop_stiffness * logf]
+                 self.prop_stiffness * logf, (self.skin_k[:, None] * slide).ravel()]
         if self.image is not None:
             term, weight = self.image
             parts.append(weight * term.residuals(self.sk, (rot, trans), cam))
@@ -815,14 +853,13 @@ def _solve(problem: _Problem, cam, pose: Pose, max_nfev: int):
                         args=(cam, rot0, trans0, theta0), max_nfev=max_nfev, xtol=1e-8,
                         ftol=1e-8)
     cam2, rot, trans = problem.unpack(res.x, cam, rot0, trans0)
+    _, logf, slide = problem.split(res.x)
     if problem.scaler is not None:
-        logf = res.x[len(res.x) - problem.ng:]
         problem.factors = {g: float(np.exp(v)) for g, v in zip(problem.scaler.groups, logf,
                                                                   strict=True)}
-        w = problem.scaler.points(logf, rot, trans)
-    else:
-        w = _world_points(problem.sk, (rot, trans), problem.tg)
-    d = np.linalg.norm(cam2.project(w) - problem.px, axis=1)
+    problem.slides = {problem.tg[k].name: np.array([v[0], v[1], 0.0])
+                      for k, v in zip(problem.skin_idx, slide, strict=True)}
+    d = np.linalg.norm(problem.model_pixels(res.x, cam2, rot, trans) - problem.px, axis=1)
     return cam2, Pose(rot, trans), float(d.mean())
 
 
@@ -851,6 +888,35 @@ def _fit_proportions(skeleton, pose, camera, targets, factors, stiffness, bounds
     cam = OrthographicCamera(scale=float(np.exp(res.x[0])), cx=float(res.x[1]),
                              cy=float(res.x[2]))
     return f, cam
+
+
+def _offset_landmarks(skeleton: Skeleton, offsets: Mapping) -> Skeleton:
+    """A copy of the skeleton with the named landmarks moved by local offsets (3,), metres."""
+    lms = dict(skeleton.metadata.get("landmarks", {}) or {})
+    for name, d in offsets.items():
+        seg, loc = lms[name]
+        lms[name] = [seg, [float(v) for v in np.asarray(loc, float) + np.asarray(d, float)]]
+    meta = dict(skeleton.metadata)
+    meta["landmarks"] = lms
+    return Skeleton(skeleton.segments, name=skeleton.name, euler_sequence=skeleton.euler_sequence,
+                    metadata=meta)
+
+
+def _skin_table(skeleton: Skeleton, tg, skin) -> dict:
+    """Skin marker name -> slide sd (m) for the targets that are landmarks."""
+    if skin is None or skin is False:
+        return {}
+    table = HORSE10_SKIN_SLIDE if skin is True else skin
+    if not isinstance(table, Mapping):
+        raise TypeError(f"skin must be True, None or a mapping name -> sd (m), got {skin!r}")
+    lms = skeleton.metadata.get("landmarks", {}) or {}
+    out = {}
+    for name, sd in table.items():
+        if not (np.isfinite(sd) and sd > 0):
+            raise ValueError(f"skin sd of {name!r} must be a positive number (m), got {sd!r}")
+        if name in lms and any(t.name == name for t in tg):
+            out[name] = float(sd)
+    return out
 
 
 def _samples(skeleton):
@@ -945,6 +1011,8 @@ def fit_keyframe(
     image=None,
     image_weight: float = 0.3,
     ground_y: int | None = None,
+    skin: bool | Mapping | None = None,
+    skin_weight: float = 3.0,
 ) -> KeyframeFit:
     """Fit the camera, the pose (and optionally the proportions) to clicked landmarks.
 
@@ -1007,6 +1075,14 @@ def fit_keyframe(
         Weight of that term (per pixel outside, against a landmark pixel).
     ground_y : int, optional
         Image rows from this one down are background for the silhouette.
+    skin : True or mapping name -> sd (m), optional
+        Skin markers: landmarks whose labelled point may slide in the image plane
+        against the bone point (skin over the proximal limbs, outline points),
+        solved per frame with a prior of ``skin_weight`` pixels per standard
+        deviation; True uses :data:`HORSE10_SKIN_SLIDE`. The returned skeleton's
+        landmarks include the slides (``KeyframeFit.skin_slide``).
+    skin_weight : float
+        Pixels of residual that a slide of one standard deviation costs (> 0).
 
     Returns
     -------
@@ -1026,6 +1102,10 @@ def fit_keyframe(
         raise ValueError(f"fit_keyframe needs at least 3 targets, got {len(tg)}")
     if not (np.isfinite(prior) and prior >= 0):
         raise ValueError(f"prior must be a finite number >= 0, got {prior!r}")
+    if not (np.isfinite(skin_weight) and skin_weight > 0):
+        raise ValueError(f"skin_weight must be a positive number, got {skin_weight!r}")
+    skin_sd = _skin_table(skeleton, tg, skin)
+    sk_kw = {"skin": skin_sd, "skin_weight": float(skin_weight)}
     if camera is not None:
         _check_camera(camera)
         if not isinstance(camera, OrthographicCamera):
@@ -1105,8 +1185,8 @@ def fit_keyframe(
         if not (np.isfinite(image_weight) and image_weight >= 0):
             raise ValueError(f"image_weight must be a finite number >= 0, got {image_weight!r}")
         img_term = (OutsideTerm.from_image(sk0, image, ground_y=ground_y), float(image_weight))
-    cam, p, _ = _solve(_Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera, image=img_term),
-                       cam, p, 300)
+    last = _Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera, image=img_term, **sk_kw)
+    cam, p, _ = _solve(last, cam, p, 300)
     win = ", ".join(f"{k}: {v}" for k, v in chosen.items()) or "rest"
     sk = sk0
     factors = {g: 1.0 for g in PROPORTION_GROUPS}
@@ -1114,16 +1194,19 @@ def fit_keyframe(
         # proportions and pose in one solve (alternating them stalls: a longer bone and a
         # straighter joint trade off), then once more on the scaled skeleton with the image
         prob = _Problem(sk0, tg, trunk_idx, fixed, prior, fit_camera, groups=groups,
-                        prop_stiffness=proportion_stiffness, prop_bounds=proportion_bounds)
+                        prop_stiffness=proportion_stiffness, prop_bounds=proportion_bounds,
+                        **sk_kw)
         cam, p, _ = _solve(prob, cam, p, 600)
+        last = prob
         fac = prob.factors
         sk = _scaled_skeleton(sk0, fac)
         if img_term is not None:
             from .image_evidence import OutsideTerm
 
             img_term = (OutsideTerm(img_term[0].distance, *_samples(sk)), img_term[1])
-            cam, p, _ = _solve(_Problem(sk, resolve_targets(sk, targets), trunk_idx, fixed,
-                                        prior, fit_camera, image=img_term), cam, p, 400)
+            last = _Problem(sk, resolve_targets(sk, targets), trunk_idx, fixed, prior,
+                            fit_camera, image=img_term, **sk_kw)
+            cam, p, _ = _solve(last, cam, p, 400)
         factors.update(fac)
     if limits:
         table = [s.limits for s in sk.segments]
@@ -1135,10 +1218,17 @@ def fit_keyframe(
     if not limits:
         sk = skeleton if not groups else _scaled_skeleton(skeleton, {g: factors[g]
                                                                      for g in groups})
+    slides = dict(last.slides)
+    if slides:
+        # the skin markers' slides as landmark offsets on their segments in this pose
+        world = forward_kinematics(sk, p)
+        lms = sk.metadata["landmarks"]
+        sk = _offset_landmarks(sk, {n: world[sk.index(lms[n][0]), :3, :3].T @ v
+                                    for n, v in slides.items()})
     res = target_residuals(sk, p, cam, targets)
     vals = np.array(list(res.values()))
     out = KeyframeFit(p, cam, sk, res, float(vals.mean()), float(vals.max()), win, factors,
-                      costs)
+                      costs, slides)
     if warn_px is not None:
         bad = {n: round(v, 1) for n, v in res.items() if v > warn_px}
         if bad:

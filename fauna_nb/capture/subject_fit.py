@@ -39,6 +39,7 @@ from .camera import OrthographicCamera
 from .fit import (
     PROPORTION_GROUPS,
     KeyframeFit,
+    _offset_landmarks,
     _scaled_skeleton,
     _ScaledFK,
     fit_keyframe,
@@ -108,12 +109,7 @@ def with_landmark_offsets(skeleton: Skeleton, offsets: Mapping[str, Sequence[flo
         d = np.asarray(d, dtype=float)
         if d.shape != (3,) or not np.all(np.isfinite(d)):
             raise ValueError(f"offset of {name!r} must be three finite numbers, got {d!r}")
-        seg, loc = lms[name]
-        lms[name] = [seg, [float(v) for v in np.asarray(loc, float) + d]]
-    meta = dict(skeleton.metadata)
-    meta["landmarks"] = lms
-    return Skeleton(skeleton.segments, name=skeleton.name, euler_sequence=skeleton.euler_sequence,
-                    metadata=meta)
+    return _offset_landmarks(skeleton, offsets)
 
 
 def fit_landmark_offsets(skeleton: Skeleton, fits: Sequence, targets: Sequence[Mapping], *,

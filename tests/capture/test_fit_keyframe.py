@@ -14,6 +14,7 @@ import pytest
 
 from fauna_nb.capture.camera import OrthographicCamera
 from fauna_nb.capture.fit import (
+    HORSE10_SKIN_SLIDE,
     FitWarning,
     fit_keyframe,
     mirror_pose,
@@ -120,3 +121,37 @@ def test_fit_proportions_recovers_a_longer_neck_and_shorter_legs(skeleton):
     assert fitted.mean_px < plain.mean_px
     assert fitted.proportions["neck"] > 1.05
     assert fitted.proportions["foreleg"] < 0.97
+
+
+def test_skin_markers_slide_to_labels_off_their_bone_points(skeleton, truth):
+    """Skin labels 4 cm off their bone points: the slides take them, the bones stay put."""
+    pose, clicks = truth
+    moved = dict(clicks)
+    slide = {"Shoulder": np.array([0.04, -0.02]), "Stifle": np.array([-0.03, 0.03])}
+    for n, d in slide.items():
+        moved[n] = clicks[n] + CAMERA.scale * d * [1.0, -1.0]
+    kw = dict(pose=pose, starts={}, camera=CAMERA, warn_px=None)
+    plain = fit_keyframe(skeleton, moved, **kw)
+    skin = fit_keyframe(skeleton, moved, skin=True, skin_weight=1.0, **kw)
+    assert skin.mean_px < 0.5 * plain.mean_px, (skin.mean_px, plain.mean_px)
+    for n, d in slide.items():
+        assert skin.residuals[n] < 2.0, skin.residuals
+        # the slide found is most of the one applied, in world X and Y (the joint angles
+        # may take a little of it)
+        got = skin.skin_slide[n][:2]
+        assert 0.75 < got @ d / (d @ d) < 1.1 and np.linalg.norm(got - d) < 0.012, (n, got)
+    bone = [v for n, v in skin.residuals.items() if n not in HORSE10_SKIN_SLIDE]
+    assert np.mean(bone) < 1.0, skin.residuals
+    # a marker whose label is on its bone point barely slides
+    assert np.linalg.norm(skin.skin_slide["Ischium"]) < 0.012
+    # the returned skeleton carries the slides: its residuals are the reported ones
+    again = target_residuals(skin.skeleton, skin.pose, skin.camera, moved)
+    assert again["Shoulder"] == pytest.approx(skin.residuals["Shoulder"])
+    # without a skin table nothing slides
+    assert plain.skin_slide == {}
+    with pytest.raises(ValueError, match="skin_weight"):
+        fit_keyframe(skeleton, moved, skin=True, skin_weight=0.0, **kw)
+    with pytest.raises(ValueError, match="sd of 'Shoulder'"):
+        fit_keyframe(skeleton, moved, skin={"Shoulder": -0.01}, **kw)
+    with pytest.raises(TypeError, match="skin must be"):
+        fit_keyframe(skeleton, moved, skin="yes", **kw)

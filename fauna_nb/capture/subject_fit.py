@@ -266,7 +266,8 @@ def fit_subject(skeleton: Skeleton, targets: Sequence[Mapping], *, rounds: int =
                 proportions: bool = True, offsets: bool = True,
                 offset_stiffness: float = 60.0, starts: Mapping | None = None,
                 fits: Sequence[KeyframeFit] | None = None, camera=None,
-                **fit_kw) -> SubjectFit:
+                proportion_bounds: tuple[float, float] = (0.75, 1.3),
+                proportion_stiffness: float = 40.0, **fit_kw) -> SubjectFit:
     """Calibrate one animal on several labelled frames, then fit each frame on it.
 
     Parameters
@@ -286,10 +287,18 @@ def fit_subject(skeleton: Skeleton, targets: Sequence[Mapping], *, rounds: int =
         Starting poses for the first fit of every frame (default
         :func:`fauna_nb.capture.fit.starting_poses`).
     fits : sequence of KeyframeFit, optional
-        First fits already made on ``skeleton`` (skips step 1).
+        First fits already made on ``skeleton`` (skips step 1). Without them (and
+        with ``proportions``) every frame is first fitted with its own proportions
+        (``fit_keyframe(proportions=True)``) and the shared factors start from
+        their median.
     camera : OrthographicCamera, optional
         One fixed camera for every frame (a static camera, or a pull that
         needs one); default each frame has its own.
+    proportion_bounds : (float, float)
+        Smallest and largest supersegment length factor against ``skeleton``
+        (widen them for another quadruped on the horse's skeleton).
+    proportion_stiffness : float
+        Pixels per unit log-factor toward 1, per frame (see :func:`fit_shared_proportions`).
     **fit_kw
         Passed to :func:`fauna_nb.capture.fit.fit_keyframe` (``prior``,
         ``limits`` ...).
@@ -313,21 +322,34 @@ def fit_subject(skeleton: Skeleton, targets: Sequence[Mapping], *, rounds: int =
         fit_kw.update(camera=camera, fit_camera=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if fits is None:
+        first = {g: 1.0 for g in PROPORTION_GROUPS}
+        if fits is None and proportions:
+            # proportions and pose solved together in every frame (alternating them stalls:
+            # a longer bone and a straighter joint trade off); the shared fit starts from
+            # the median of the frames' factors
+            fits = [fit_keyframe(skeleton, t, starts=starts, proportions=True,
+                                 proportion_bounds=proportion_bounds,
+                                 proportion_stiffness=proportion_stiffness, **fit_kw)
+                    for t in targets]
+            first = {g: float(np.median([f.proportions[g] for f in fits]))
+                     for g in PROPORTION_GROUPS}
+        elif fits is None:
             fits = [fit_keyframe(skeleton, t, starts=starts, **fit_kw) for t in targets]
         fits = list(fits)
         history = [_fit_mean(fits)]
-        base = skeleton
-        factors = {g: 1.0 for g in PROPORTION_GROUPS}
+        base = _scaled_skeleton(skeleton, first)
+        factors = dict(first)
         total: dict[str, np.ndarray] = {}
         sk = skeleton
         for _ in range(int(rounds)):
             cams = [f.camera for f in fits]
             poses = [f.pose for f in fits]
             if proportions:
-                factors, cams, shift = fit_shared_proportions(
-                    base, list(zip(poses, cams, strict=True)), targets, camera=camera)
-                sk = _scaled_skeleton(base, factors)
+                fac, cams, shift = fit_shared_proportions(
+                    base, list(zip(poses, cams, strict=True)), targets, camera=camera,
+                    bounds=proportion_bounds, stiffness=proportion_stiffness)
+                sk = _scaled_skeleton(base, fac)
+                factors = {g: first[g] * fac[g] for g in PROPORTION_GROUPS}
                 poses = [Pose(np.array(p.rotations), np.array(p.root_translation)
                               + [d[0], d[1], 0.0]) for p, d in zip(poses, shift, strict=True)]
             if offsets:

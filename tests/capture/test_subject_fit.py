@@ -125,3 +125,28 @@ def test_with_landmark_offsets_checks_its_input(skeleton):
         with_landmark_offsets(skeleton, {"Tail": [0, 0, 0]})
     with pytest.raises(ValueError, match="three finite"):
         with_landmark_offsets(skeleton, {"Nose": [0, 0]})
+
+
+def test_fit_subject_recovers_another_quadrupeds_proportions(skeleton):
+    """A non-horse quadruped on the horse's skeleton: short neck and head, long thighs.
+
+    ``fit_subject`` is the general "fit proportions" step: from three labelled
+    side views it must find every changed supersegment length.
+    """
+    true = {"neck": 0.8, "head": 0.85, "thigh": 1.15, "hind_cannon": 0.8, "foreleg": 0.9}
+    other = _scaled_skeleton(skeleton, true)
+    lib = starting_poses(skeleton, gaits=["gallop"])
+    clicks = []
+    for ph in PHASES:
+        pts = landmark_positions(other, lib[ph], HORSE10_NAMES)
+        clicks.append({n: CAMERA.project(np.asarray(pts[n])[None])[0] for n in HORSE10_NAMES})
+    sub = fit_subject(skeleton, clicks, rounds=1, offsets=False, camera=CAMERA,
+                      starts={ph: lib[ph] for ph in PHASES}, proportion_stiffness=1.0,
+                      proportion_bounds=(0.6, 1.6))
+    for g in PROPORTION_GROUPS:
+        if g != "neck":
+            assert abs(sub.proportions[g] - true.get(g, 1.0)) < 0.04, (g, sub.proportions)
+    # only the eye and the nose are on the neck's far side: a shorter neck and straighter
+    # neck joints look alike, so its length is found only part of the way
+    assert sub.proportions["neck"] < 0.9, sub.proportions
+    assert sub.mean_px < 0.3 * sub.history[0], sub.history

@@ -149,4 +149,9 @@ def test_fit_subject_recovers_another_quadrupeds_proportions(skeleton):
     # only the eye and the nose are on the neck's far side: a shorter neck and straighter
     # neck joints look alike, so its length is found only part of the way
     assert sub.proportions["neck"] < 0.9, sub.proportions
-    assert sub.mean_px < 0.3 * sub.history[0], sub.history
+    # and the calibrated animal fits far better than the preset
+    from fauna_nb.capture.fit import fit_keyframe
+
+    plain = fit_keyframe(skeleton, clicks[0], starts={PHASES[0]: lib[PHASES[0]]}, camera=CAMERA,
+                         fit_camera=False, warn_px=None)
+    assert sub.mean_px < 0.3 * plain.mean_px, (sub.history, plain.mean_px)

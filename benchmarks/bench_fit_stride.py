@@ -248,7 +248,7 @@ def main(argv=None):
                               poses, cams, tr, pts, labels, keys, sec + sec2 + t_subs,
                               skeletons=sks))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
-            best = (rows[-1], subs.skeleton, poses)
+            best = (rows[-1], sks, poses)
     print()
     print("| run | all poses (px) | key (px) | between (px) | leg joints > 20 % at a bound | "
           "hoof event offset LF/RF/LH/RH (distinct poses) |")
@@ -266,6 +266,7 @@ def main(argv=None):
         video = data.race_horse()
         titles = [f"{'KEY ' if i in keys else ''}frame {labels[i]}: {row['per'][i]:.1f} px"
                   for i in range(n)]
+        skb = skb if not isinstance(skb, list) else skb[:n]
         contact_sheet([np.asarray(video[f]) for f in labels], skeleton=skb, poses=pb[:n],
                       camera=cb[:n], truth=[_targets(tr, pts, i) for i in range(n)],
                       titles=titles, ncols=5, panel_width=3.6, path=args.sheet,

@@ -180,7 +180,7 @@ def draw_overlay(
 def contact_sheet(
     images: Sequence,
     *,
-    skeleton: Skeleton | None = None,
+    skeleton: Skeleton | Sequence[Skeleton] | None = None,
     poses: Sequence | None = None,
     camera: Camera | Sequence[Camera] | None = None,
     contours: Sequence[Mapping] | None = None,
@@ -199,7 +199,9 @@ def contact_sheet(
     ----------
     images : sequence of ndarray
         One image per panel.
-    skeleton : Skeleton, optional
+    skeleton : Skeleton or sequence of Skeleton, optional
+        One skeleton for all panels or one per panel (e.g. each fit's own, with
+        its skin slides).
     poses : sequence of Pose, optional
         One per panel (``None`` entries draw no model).
     camera : Camera or sequence of Camera, optional
@@ -247,6 +249,8 @@ def contact_sheet(
 
     cams = [camera] * n if camera is None or isinstance(camera, Camera) else per(camera,
                                                                                   "camera")
+    sks = ([skeleton] * n if skeleton is None or isinstance(skeleton, Skeleton)
+           else per(skeleton, "skeleton"))
     poses, contours, keypoints, truth, titles = (
         per(poses, "poses"), per(contours, "contours"), per(keypoints, "keypoints"),
         per(truth, "truth"), per(titles, "titles"))
@@ -261,7 +265,7 @@ def contact_sheet(
         if k >= n:
             ax.axis("off")
             continue
-        draw_overlay(ax, images[k], skeleton=skeleton if poses[k] is not None else None,
+        draw_overlay(ax, images[k], skeleton=sks[k] if poses[k] is not None else None,
                      pose=poses[k], camera=cams[k], contours=contours[k],
                      keypoints=keypoints[k], truth=truth[k], title=titles[k])
     if suptitle:

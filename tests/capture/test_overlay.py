@@ -51,5 +51,14 @@ def test_contact_sheet_writes_a_png_and_reports_residuals(tmp_path):
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="one entry per image"):
         contact_sheet([img, img], poses=[pose])
+    # one skeleton per panel (each fit's own): the second panel's model is drawn from its own
+    from fauna_nb.capture.subject_fit import with_landmark_offsets
+
+    moved = with_landmark_offsets(sk, {"withers": [0.0, 0.0, 0.02]})
+    fig = contact_sheet([img, img], skeleton=[sk, moved], poses=[pose, pose], camera=CAM,
+                        truth=[{"withers": withers}] * 2)
+    plt.close(fig)
+    with pytest.raises(ValueError, match="skeleton must have one entry"):
+        contact_sheet([img, img], skeleton=[sk], poses=[pose, pose], camera=CAM)
     with pytest.raises(ValueError, match="at least one"):
         contact_sheet([])

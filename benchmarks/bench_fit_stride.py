@@ -19,7 +19,10 @@ frames). Every row is measured in this run:
   :func:`fauna_nb.capture.subject_fit.fit_subject` (shared proportions and
   landmark offsets), then the two pulls; ``+ refit``: every between pose then
   refitted to the same keypoints by ``fit_keyframe`` starting from the pull
-  (one start, the stride's camera).
+  (one start, the stride's camera);
+* ``skin``: the same calibration, pull and refit with ``fit_keyframe(skin=True)``:
+  the skin and outline landmarks slide against their bone points in every fitted
+  frame (each frame's skeleton carries its slides when it is measured).
 
 Muybridge's photographs come from a row of cameras, so each key frame has its
 own orthographic camera; between key frames the camera is interpolated. The
@@ -212,14 +215,17 @@ def main(argv=None):
                               keys, sec))
         if mode == "annotated":
             best = (rows[-1], skf, poses)
+    def calibrate(what, **kw):
+        t0 = time.perf_counter()
+        sub = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
+                          fits=[fits[k] for k in keys], camera=cam, **kw)
+        sec = time.perf_counter() - t0
+        print(f"subject calibration{what}: key-frame mean {sub.history[0]:.2f} -> "
+              f"{sub.mean_px:.2f} px ({sec:.0f} s)")
+        return sub, dict(zip(keys, sub.fits, strict=True)), sec
+
     # subject calibration on the key frames, then the same pulls
-    t0 = time.perf_counter()
-    sub = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
-                      fits=[fits[k] for k in keys], camera=cam)
-    t_sub = time.perf_counter() - t0
-    print(f"subject calibration: key-frame mean {sub.history[0]:.2f} -> "
-          f"{sub.mean_px:.2f} px ({t_sub:.0f} s)")
-    sfits = dict(zip(keys, sub.fits, strict=True))
+    sub, sfits, t_sub = calibrate("")
     for mode in ("annotated", "interpolated"):
         poses, sec = _pull(sub.skeleton, sfits, keys, cam, tr, pts, n, mode)
         rows.append(_evaluate(f"calibrated + pull, {mode} kp", sub.skeleton, poses, cams, tr,
@@ -233,13 +239,7 @@ def main(argv=None):
             best = (rows[-1], sub.skeleton, poses)
     # the same with skin markers (fit_keyframe(skin=True)): the skin and outline landmarks
     # slide against their bone points in every fitted frame (key frames and refits)
-    t0 = time.perf_counter()
-    subs = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
-                       fits=[fits[k] for k in keys], camera=cam, skin=True)
-    t_subs = time.perf_counter() - t0
-    print(f"subject calibration, skin markers: key-frame mean {subs.history[0]:.2f} -> "
-          f"{subs.mean_px:.2f} px ({t_subs:.0f} s)")
-    sfits = dict(zip(keys, subs.fits, strict=True))
+    subs, sfits, t_subs = calibrate(", skin markers", skin=True)
     for mode in ("annotated", "interpolated"):
         poses, sec = _pull(subs.skeleton, sfits, keys, cam, tr, pts, n, mode)
         poses, sks, sec2 = _refit(subs.skeleton, poses, keys, cam, tr, pts, n, mode, skin=True)

@@ -19,7 +19,10 @@ frames). Every row is measured in this run:
   :func:`fauna_nb.capture.subject_fit.fit_subject` (shared proportions and
   landmark offsets), then the two pulls; ``+ refit``: every between pose then
   refitted to the same keypoints by ``fit_keyframe`` starting from the pull
-  (one start, the stride's camera).
+  (one start, the stride's camera);
+* ``skin``: the same calibration, pull and refit with ``fit_keyframe(skin=True)``:
+  the skin and outline landmarks slide against their bone points in every fitted
+  frame (each frame's skeleton carries its slides when it is measured).
 
 Muybridge's photographs come from a row of cameras, so each key frame has its
 own orthographic camera; between key frames the camera is interpolated. The
@@ -64,14 +67,15 @@ def _targets(tr, pts, k):
     return {n: pts[k, j] for j, n in enumerate(tr.bodyparts) if np.all(np.isfinite(pts[k, j]))}
 
 
-def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds):
+def _evaluate(name, sk, poses, cams, tr, pts, labels, keys, seconds, skeletons=None):
     from fauna_nb import data
     from fauna_nb.capture.fit import _x_box, target_residuals
     from fauna_nb.demo import _cyclic_events, _cyclic_gap, _drop_short_stances
     from fauna_nb.model.geometry import landmark_positions
 
     n = len(labels)
-    per = np.array([np.mean(list(target_residuals(sk, poses[i], cams[i],
+    sks = [sk] * n if skeletons is None else skeletons
+    per = np.array([np.mean(list(target_residuals(sks[i], poses[i], cams[i],
                                                   _targets(tr, pts, i)).values()))
                     for i in range(n)])
     is_key = np.isin(np.arange(n), keys)
@@ -135,8 +139,12 @@ def _pull(sk, key_fits, keys, cam, tr, pts, n, mode):
     return poses, time.perf_counter() - t0
 
 
-def _refit(sk, poses, keys, cam, tr, pts, n, mode):
-    """Every between pose refitted to its frame's keypoints by fit_keyframe from ``poses``."""
+def _refit(sk, poses, keys, cam, tr, pts, n, mode, skin=None):
+    """Every between pose refitted to its frame's keypoints by fit_keyframe from ``poses``.
+
+    Returns the poses, every frame's skeleton (``sk``, or with the frame's skin slides
+    when ``skin``) and the seconds.
+    """
     from fauna_nb.capture.fit import fit_keyframe
 
     track = np.array(pts, dtype=float)
@@ -148,15 +156,17 @@ def _refit(sk, poses, keys, cam, tr, pts, n, mode):
                 full[:, j, c] = np.interp(np.arange(n + 1), kk, full[kk, j, c])
         track = full[:n]
     out = list(poses)
+    sks = [sk] * n
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for i in range(n):
             if i in keys:
                 continue
-            out[i] = fit_keyframe(sk, _targets(tr, track, i), pose=poses[i], starts={},
-                                  camera=cam, fit_camera=False, warn_px=None).pose
-    return out, time.perf_counter() - t0
+            f = fit_keyframe(sk, _targets(tr, track, i), pose=poses[i], starts={},
+                             camera=cam, fit_camera=False, warn_px=None, skin=skin)
+            out[i], sks[i] = f.pose, f.skeleton
+    return out, sks, time.perf_counter() - t0
 
 
 def main(argv=None):
@@ -205,25 +215,40 @@ def main(argv=None):
                               keys, sec))
         if mode == "annotated":
             best = (rows[-1], skf, poses)
+    def calibrate(what, **kw):
+        t0 = time.perf_counter()
+        sub = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
+                          fits=[fits[k] for k in keys], camera=cam, **kw)
+        sec = time.perf_counter() - t0
+        print(f"subject calibration{what}: key-frame mean {sub.history[0]:.2f} -> "
+              f"{sub.mean_px:.2f} px ({sec:.0f} s)")
+        return sub, dict(zip(keys, sub.fits, strict=True)), sec
+
     # subject calibration on the key frames, then the same pulls
-    t0 = time.perf_counter()
-    sub = fit_subject(skf, [_targets(tr, pts, k) for k in keys], rounds=2,
-                      fits=[fits[k] for k in keys], camera=cam)
-    t_sub = time.perf_counter() - t0
-    print(f"subject calibration: key-frame mean {sub.history[0]:.2f} -> "
-          f"{sub.mean_px:.2f} px ({t_sub:.0f} s)")
-    sfits = dict(zip(keys, sub.fits, strict=True))
+    sub, sfits, t_sub = calibrate("")
     for mode in ("annotated", "interpolated"):
         poses, sec = _pull(sub.skeleton, sfits, keys, cam, tr, pts, n, mode)
         rows.append(_evaluate(f"calibrated + pull, {mode} kp", sub.skeleton, poses, cams, tr,
                               pts, labels, keys, sec + t_sub))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
             best = (rows[-1], sub.skeleton, poses)
-        poses, sec2 = _refit(sub.skeleton, poses, keys, cam, tr, pts, n, mode)
+        poses, _, sec2 = _refit(sub.skeleton, poses, keys, cam, tr, pts, n, mode)
         rows.append(_evaluate(f"calibrated + pull + refit, {mode} kp", sub.skeleton, poses, cams,
                               tr, pts, labels, keys, sec + sec2 + t_sub))
         if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
             best = (rows[-1], sub.skeleton, poses)
+    # the same with skin markers (fit_keyframe(skin=True)): the skin and outline landmarks
+    # slide against their bone points in every fitted frame (key frames and refits)
+    subs, sfits, t_subs = calibrate(", skin markers", skin=True)
+    for mode in ("annotated", "interpolated"):
+        poses, sec = _pull(subs.skeleton, sfits, keys, cam, tr, pts, n, mode)
+        poses, sks, sec2 = _refit(subs.skeleton, poses, keys, cam, tr, pts, n, mode, skin=True)
+        sks = [sfits[i].skeleton if i in sfits else sks[i] for i in range(n)]
+        rows.append(_evaluate(f"calibrated + pull + refit, skin, {mode} kp", subs.skeleton,
+                              poses, cams, tr, pts, labels, keys, sec + sec2 + t_subs,
+                              skeletons=sks))
+        if mode == "annotated" and rows[-1]["mean"] < best[0]["mean"]:
+            best = (rows[-1], sks, poses)
     print()
     print("| run | all poses (px) | key (px) | between (px) | leg joints > 20 % at a bound | "
           "hoof event offset LF/RF/LH/RH (distinct poses) |")
@@ -241,6 +266,7 @@ def main(argv=None):
         video = data.race_horse()
         titles = [f"{'KEY ' if i in keys else ''}frame {labels[i]}: {row['per'][i]:.1f} px"
                   for i in range(n)]
+        skb = skb if not isinstance(skb, list) else skb[:n]
         contact_sheet([np.asarray(video[f]) for f in labels], skeleton=skb, poses=pb[:n],
                       camera=cb[:n], truth=[_targets(tr, pts, i) for i in range(n)],
                       titles=titles, ncols=5, panel_width=3.6, path=args.sheet,

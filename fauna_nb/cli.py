@@ -61,15 +61,39 @@ class _ExtendMap(argparse.Action):
         setattr(namespace, self.dest, [*(getattr(namespace, self.dest) or []), *values])
 
 
+_COMMANDS = {
+    "pull": (
+        "pull a BVH model through DeepLabCut keypoint tracks and write BVH",
+        "Anchor every bodypart to the segment of the same name in the anchor frame "
+        "(pose from MODEL.bvh), pull the model in every other frame, write the motion.",
+    ),
+    "demo": (
+        "run the quickstart pipeline on the bundled Muybridge clip",
+        "Fit the horse to frame 0 of Muybridge's race horse, track the bundled "
+        "contours, anchor them, pull the model and write motion.csv, motion.png, project.fauna "
+        "and motion.bvh.",
+    ),
+    "batch": (
+        "run every clip of a manifest on Dask (or in-process shards)",
+        "Each manifest row is a clip (a project file, or keypoints + model "
+        "[+ video]); each is tracked, pulled and analysed for gait into DIR/items/<id>/, "
+        "written atomically; the strides of all clips go to DIR/cohort.parquet. Items whose "
+        "outputs are complete and whose inputs and settings are unchanged are skipped.",
+    ),
+}
+"""``name: (help, description)`` of every sub-command."""
+
+
+def _subcommand(sub, name: str, run) -> argparse.ArgumentParser:
+    """Add the sub-command ``name`` (help from :data:`_COMMANDS`), which calls ``run(args)``."""
+    help_line, description = _COMMANDS[name]
+    p = sub.add_parser(name, help=help_line, description=description)
+    p.set_defaults(func=run)
+    return p
+
+
 def _add_pull(sub) -> None:
-    p = sub.add_parser(
-        "pull",
-        help="pull a BVH model through DeepLabCut keypoint tracks and write BVH",
-        description=(
-            "Anchor every bodypart to the segment of the same name in the anchor frame "
-            "(pose from MODEL.bvh), pull the model in every other frame, write the motion."
-        ),
-    )
+    p = _subcommand(sub, "pull", _run_pull)
     p.add_argument("--model", required=True, help="BVH file: skeleton and its anchor-frame pose")
     p.add_argument("--keypoints", required=True, help="DeepLabCut .csv or .h5 tracks (pixels)")
     p.add_argument("--anchor-frame", type=int, default=0, help="frame of the anchors (default 0)")
@@ -115,7 +139,6 @@ def _add_pull(sub) -> None:
                         "turns against the motion of the previous frames is mirrored and "
                         "the frame re-solved, kept when it fits as well)")
     p.add_argument("--out", required=True, help="output BVH file")
-    p.set_defaults(func=_run_pull)
 
 
 def _camera(args):
@@ -225,22 +248,17 @@ def _run_pull(args) -> int:
 
 
 def _add_demo(sub) -> None:
-    p = sub.add_parser(
-        "demo",
-        help="run the quickstart pipeline on the bundled Muybridge clip",
-        description=(
-            "Fit the horse to frame 0 of Muybridge's race horse, track the bundled contours, "
-            "anchor them, pull the model and write motion.csv, motion.png, project.fauna and "
-            "motion.bvh."
-        ),
-    )
+    p = _subcommand(sub, "demo", _run_demo)
     p.add_argument("--out", default="fauna_demo", help="output folder (default: fauna_demo)")
     p.add_argument("--frames", type=int, default=24,
                    help="frames to track and pull from frame 0 (default 24, at least 2)")
     p.add_argument("--method", choices=("torque", "lsq"), default="torque",
                    help="pull method (default torque)")
+    _add_quiet(p)
+
+
+def _add_quiet(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    p.set_defaults(func=_run_demo)
 
 
 def _run_demo(args) -> int:
@@ -254,16 +272,7 @@ def _run_demo(args) -> int:
 
 
 def _add_batch(sub) -> None:
-    p = sub.add_parser(
-        "batch",
-        help="run every clip of a manifest on Dask (or in-process shards)",
-        description=(
-            "Each manifest row is a clip (a project file, or keypoints + model [+ video]); "
-            "each is tracked, pulled and analysed for gait into DIR/items/<id>/, written "
-            "atomically; the strides of all clips go to DIR/cohort.parquet. Items whose "
-            "outputs are complete and whose inputs and settings are unchanged are skipped."
-        ),
-    )
+    p = _subcommand(sub, "batch", _run_batch)
     p.add_argument("manifest", help="manifest CSV (see docs/batch.md)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--workers", type=int,
@@ -282,8 +291,7 @@ def _add_batch(sub) -> None:
     p.add_argument("--force", action="store_true", help="recompute items that are current")
     p.add_argument("--collect", action="store_true",
                    help="only gather the cohort table from finished items (after shards)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    p.set_defaults(func=_run_batch)
+    _add_quiet(p)
 
 
 def _run_batch(args) -> int:

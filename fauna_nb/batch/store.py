@@ -26,6 +26,8 @@ import shutil
 import uuid
 from pathlib import Path
 
+from fauna_nb.io._tempfiles import fsync_dir
+
 __all__ = [
     "MARKER",
     "ItemFolder",
@@ -79,16 +81,6 @@ def content_digest(path) -> str:
             h.update(a.tobytes())
         return "content:" + h.hexdigest()
     return "sha256:" + file_sha256(p)
-
-
-def _fsync_dir(path: Path) -> None:
-    if os.name != "posix":
-        return
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _write_json(path: Path, doc) -> None:
@@ -179,13 +171,13 @@ class ItemFolder:
         doc = {"id": self.id, "inputs": inputs, "settings_hash": settings_hash,
                "outputs": outputs, **(extra or {})}
         _write_json(tmp / MARKER, doc)
-        _fsync_dir(tmp)
+        fsync_dir(tmp)
         old = None
         if self.path.exists():
             old = self.root / f".{self.id}.old-{uuid.uuid4().hex[:8]}"
             os.rename(self.path, old)
         os.rename(tmp, self.path)
-        _fsync_dir(self.root)
+        fsync_dir(self.root)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
         return doc

@@ -30,10 +30,31 @@ try:  # POSIX
 except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
-__all__ = ["STALE_AFTER_S", "lock_file", "locked_temp", "remove_stale_temps", "temp_pattern"]
+__all__ = [
+    "STALE_AFTER_S",
+    "fsync_dir",
+    "lock_file",
+    "locked_temp",
+    "remove_stale_temps",
+    "temp_pattern",
+]
 
 #: Age (seconds) after which an unlocked temporary file counts as an orphan.
 STALE_AFTER_S = 600.0
+
+
+def fsync_dir(folder: Path) -> None:
+    """Flush a folder's entries (a rename or new file in it) to disk; no-op off POSIX.
+
+    Directories cannot be opened for :func:`os.fsync` on Windows.
+    """
+    if os.name != "posix":
+        return
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def temp_pattern(name: str, *, backup: bool = False) -> re.Pattern:

@@ -53,7 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._tempfiles import lock_file, locked_temp, remove_stale_temps
+from ._tempfiles import fsync_dir, lock_file, locked_temp, remove_stale_temps
 
 __all__ = [
     "FORMAT",
@@ -168,16 +168,6 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _fsync_dir(folder: Path) -> None:
-    if os.name == "nt":  # directories cannot be opened for fsync on Windows
-        return
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 # ---------------------------------------------------------------------- save
 def _encode(manifest: dict, arrays: dict[str, np.ndarray]) -> tuple[bytes, bytes]:
     from fauna_nb import __version__
@@ -256,7 +246,7 @@ def save_project_file(path, manifest: dict, arrays: dict[str, np.ndarray], *,
         if p.exists():
             _keep_backup(p)
         os.replace(tmp, p)
-        _fsync_dir(folder)
+        fsync_dir(folder)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

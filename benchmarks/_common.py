@@ -105,12 +105,9 @@ def raw_edges(image: np.ndarray, bufs: tuple) -> np.ndarray:
     cv2.max(planes[0], planes[1], dst=grey)
     cv2.max(grey, planes[2], dst=grey)
     cv2.medianBlur(grey, 3, dst=smooth)
-    cv2.Sobel(smooth, cv2.CV_32F, 1, 0, dst=gx, ksize=3)
-    cv2.Sobel(smooth, cv2.CV_32F, 0, 1, dst=out, ksize=3)
-    cv2.absdiff(gx, 0.0, dst=gx)
-    cv2.absdiff(out, 0.0, dst=out)
+    for order, grad in (((1, 0), gx), ((0, 1), out)):  # |Gx|, then |Gy| into ``out``
+        cv2.Sobel(smooth, cv2.CV_32F, *order, dst=grad, ksize=3)
+        cv2.absdiff(grad, 0.0, dst=grad)
     cv2.max(gx, out, dst=out)
-    top = cv2.minMaxLoc(out)[1]
-    if top > 0:
-        cv2.multiply(out, 1.0 / top, dst=out)
+    cv2.normalize(out, out, 1.0, 0.0, cv2.NORM_INF)  # divide by the maximum (none if 0)
     return out

@@ -131,9 +131,14 @@ def _curve_lut(curve) -> np.ndarray:
     return np.rint(lut).astype(np.uint8)
 
 
-def _make_transfer(shape, dtype, curve=None) -> Kernel:
+def _require_uint8(dtype, name: str) -> None:
+    """The level operations (lookup curves, histograms) are defined on 8-bit levels."""
     if np.dtype(dtype) != np.uint8:
-        raise TypeError(f"transfer: expected a uint8 image, got {dtype}")
+        raise TypeError(f"{name}: expected a uint8 image, got {dtype}")
+
+
+def _make_transfer(shape, dtype, curve=None) -> Kernel:
+    _require_uint8(dtype, "transfer")
     if curve is None:
         raise ValueError("transfer: a curve is required")
     return _lut_kernel(shape, _curve_lut(curve))
@@ -157,7 +162,7 @@ def transfer(image, curve, *, out=None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        uint8, the input's shape.
+        uint8, the input's shape: every level ``v`` replaced by the curve's output for ``v``.
     """
     image = check_image(image, "transfer", dtypes=(np.uint8,))
     return run_kernel(_make_transfer(image.shape, image.dtype, curve=curve), image, out, "transfer")
@@ -184,8 +189,7 @@ def _luma_kernel(shape, apply_grey) -> Kernel:
 
 
 def _make_equalize(shape, dtype) -> Kernel:
-    if np.dtype(dtype) != np.uint8:
-        raise TypeError(f"equalize: expected a uint8 image, got {dtype}")
+    _require_uint8(dtype, "equalize")
     return _luma_kernel(shape, lambda src, dst: cv2.equalizeHist(src, dst=dst))
 
 
@@ -211,8 +215,7 @@ def equalize(image, *, out=None) -> np.ndarray:
 
 
 def _make_clahe(shape, dtype, clip_limit=2.0, tiles=8) -> Kernel:
-    if np.dtype(dtype) != np.uint8:
-        raise TypeError(f"clahe: expected a uint8 image, got {dtype}")
+    _require_uint8(dtype, "clahe")
     clip_limit = check_number(clip_limit, "clahe", "clip_limit", positive=True)
     if isinstance(tiles, bool) or not isinstance(tiles, (int, np.integer)) or tiles < 1:
         raise ValueError(f"clahe: tiles must be an int >= 1 (tiles per side), got {tiles!r}")
@@ -237,7 +240,8 @@ def clahe(image, clip_limit: float = 2.0, tiles: int = 8, *, out=None) -> np.nda
     Returns
     -------
     numpy.ndarray
-        uint8, the input's shape.
+        uint8, the input's shape, equalised per tile with the histogram clipped
+        at ``clip_limit`` (the tiles blended bilinearly).
     """
     image = check_image(image, "clahe", dtypes=(np.uint8,))
     k = _make_clahe(image.shape, image.dtype, clip_limit=clip_limit, tiles=tiles)

@@ -75,7 +75,7 @@ def median_smooth(image, n: int = 1, *, out=None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        Same shape and dtype.
+        Same shape and dtype; every value is one of its neighbourhood's (no rounding).
     """
     image = check_image(image, "median_smooth")
     return run_kernel(_make_median(image.shape, image.dtype, n=n), image, out, "median_smooth")
@@ -107,7 +107,7 @@ def gaussian_smooth(image, sigma: float = 1.0, n: int = 1, *, out=None) -> np.nd
     Returns
     -------
     numpy.ndarray
-        Same shape and dtype.
+        Same shape and dtype (uint8 results are rounded and saturated).
     """
     image = check_image(image, "gaussian_smooth")
     k = _make_gaussian(image.shape, image.dtype, sigma=sigma, n=n)

@@ -329,11 +329,12 @@ def scale_uniform(skeleton: Skeleton, factor: float) -> Skeleton:
     ----------
     skeleton : Skeleton
     factor : float
-        > 0.
+        Multiplier of every length, > 0.
 
     Returns
     -------
     Skeleton
+        A new skeleton; ``skeleton`` is unchanged.
     """
     check_skeleton(skeleton)
     f = _check_factor(factor, "factor")
@@ -442,11 +443,12 @@ def scale_bone_volumes(skeleton: Skeleton, segment_names, factor: float) -> Skel
     skeleton : Skeleton
     segment_names : sequence of str
     factor : float
-        > 0.
+        Multiplier of the radii, > 0; lengths and offsets stay.
 
     Returns
     -------
     Skeleton
+        A new skeleton; ``skeleton`` is unchanged.
     """
     check_skeleton(skeleton)
     names = set(_segment_names(skeleton, segment_names))

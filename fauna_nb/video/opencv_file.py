@@ -51,13 +51,10 @@ class OpenCVVideo(FileVideo):
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The video file.
-    fps : float, optional
-        Frame rate to report instead of the container's, in frames per second.
-    cache_mb : float, default 256
-        Memory budget of the decoded-frame cache in MiB (``0`` disables it and
-        with it the backward read-ahead).
+    path, fps, cache_mb
+        As for :class:`~fauna_nb.video.pyav_file.PyAVVideo`: the file, a frame
+        rate to report instead of the container's, and the frame cache's
+        budget in MiB (``0`` disables it and the backward read-ahead).
     max_chunk : int, default 64
         Largest run of frames decoded into the cache when stepping backward.
         The run actually used is about ``2 * seek cost / frame cost`` frames, and

@@ -24,10 +24,20 @@ HORSE_ANGLES = tuple(
 )
 
 
+#: subject -> (fixture, segments whose angles are scored, segment count of its model)
+SUBJECTS = {
+    "human": ("cmu_walk_side", HUMAN_ANGLES, 38),
+    "horse": ("horse_walk_side", HORSE_ANGLES, 83),
+}
+
+
 @pytest.mark.parametrize("method", ["torque", "lsq"])
-def test_human_exact(cmu_walk_side, method):
-    skeleton, truth, camera = cmu_walk_side
-    r = ground_truth_pull(skeleton, truth, camera, method=method, angle_segments=HUMAN_ANGLES)
+@pytest.mark.parametrize("subject", sorted(SUBJECTS))
+def test_exact(request, subject, method):
+    fixture, angles, n_segments = SUBJECTS[subject]
+    skeleton, truth, camera = request.getfixturevalue(fixture)
+    assert skeleton.n_segments == n_segments
+    r = ground_truth_pull(skeleton, truth, camera, method=method, angle_segments=angles)
     assert r.residual_px <= 1.0
     assert r.joint_error_pct <= 3.0
     assert r.angle_rms_deg < 1.0
@@ -44,17 +54,6 @@ def test_human_noisy(cmu_walk_side, method):
     assert r.joint_error_pct <= 5.0
     assert r.residual_px < 2.5
     assert r.angle_rms_deg < r.init_angle_rms_deg
-
-
-@pytest.mark.parametrize("method", ["torque", "lsq"])
-def test_horse_exact(horse_walk_side, method):
-    skeleton, truth, camera = horse_walk_side
-    assert skeleton.n_segments == 83
-    r = ground_truth_pull(skeleton, truth, camera, method=method, angle_segments=HORSE_ANGLES)
-    assert r.residual_px <= 1.0
-    assert r.joint_error_pct <= 3.0
-    assert r.angle_rms_deg < 1.0
-    assert r.angle_rms_deg < 0.25 * r.init_angle_rms_deg
 
 
 @pytest.mark.parametrize("method", ["torque", "lsq"])

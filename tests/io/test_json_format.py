@@ -8,17 +8,8 @@ import numpy as np
 import pytest
 
 from fauna_nb.data import cmu_walk_path
+from fauna_nb.io import json_format as jf
 from fauna_nb.io.bvh import read_bvh
-from fauna_nb.io.json_format import (
-    load_motion,
-    load_skeleton,
-    motion_from_dict,
-    motion_to_dict,
-    save_motion,
-    save_skeleton,
-    skeleton_from_dict,
-    skeleton_to_dict,
-)
 from fauna_nb.model import BoneVolume, Motion, Segment, Skeleton
 
 
@@ -111,20 +102,20 @@ def assert_same_meta(x, y):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_skeleton_round_trip_exact(seed, tmp_path):
     sk = random_skeleton(seed)
-    assert_same_skeleton(skeleton_from_dict(skeleton_to_dict(sk)), sk)
-    path = save_skeleton(tmp_path / "sk.json", sk)
-    assert_same_skeleton(load_skeleton(path), sk)
+    assert_same_skeleton(jf.skeleton_from_dict(jf.skeleton_to_dict(sk)), sk)
+    path = jf.save_skeleton(tmp_path / "sk.json", sk)
+    assert_same_skeleton(jf.load_skeleton(path), sk)
     # strict JSON: no NaN/Infinity literals
     json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"literal {c} in JSON"))
 
 
 def test_bvh_skeleton_round_trip(tmp_path):
     sk, mo = read_bvh(cmu_walk_path())
-    back = load_skeleton(save_skeleton(tmp_path / "cmu.json", sk))
+    back = jf.load_skeleton(jf.save_skeleton(tmp_path / "cmu.json", sk))
     assert_same_skeleton(back, sk)
     assert back.metadata["bvh"] == sk.metadata["bvh"]
     small = mo.slice(0, 200)
-    m2 = load_motion(save_motion(tmp_path / "walk.json", small, sk), sk)
+    m2 = jf.load_motion(jf.save_motion(tmp_path / "walk.json", small, sk), sk)
     assert m2 == small
 
 
@@ -132,16 +123,17 @@ def test_presets_round_trip(tmp_path):
     from fauna_nb.model.presets import horse, human
 
     for sk in (horse(), human(1.62)):
-        assert_same_skeleton(load_skeleton(save_skeleton(tmp_path / f"{sk.name}.json", sk)), sk)
+        path = jf.save_skeleton(tmp_path / f"{sk.name}.json", sk)
+        assert_same_skeleton(jf.load_skeleton(path), sk)
 
 
 def test_limits_round_trip():
     sk = random_skeleton(4, limits=True)
-    d = skeleton_to_dict(sk)
+    d = jf.skeleton_to_dict(sk)
     assert d["segments"][1]["limits"]["class"].endswith("FakeLimits")
     with pytest.raises(ValueError, match="not part of fauna_nb"):
-        skeleton_from_dict(d)
-    back = skeleton_from_dict(d, limit_classes={"FakeLimits": FakeLimits})
+        jf.skeleton_from_dict(d)
+    back = jf.skeleton_from_dict(d, limit_classes={"FakeLimits": FakeLimits})
     assert_same_skeleton(back, sk)
 
 
@@ -152,7 +144,7 @@ def test_real_joint_limits_if_serialisable():
         pytest.skip("JointLimits has no to_dict/from_dict yet")
     lim = cls()
     sk = Skeleton([Segment("a", None), Segment("b", "a", limits=lim)])
-    back = skeleton_from_dict(json.loads(json.dumps(skeleton_to_dict(sk))))
+    back = jf.skeleton_from_dict(json.loads(json.dumps(jf.skeleton_to_dict(sk))))
     assert type(back["b"].limits) is cls
     assert back["b"].limits.to_dict() == lim.to_dict()
 
@@ -160,10 +152,10 @@ def test_real_joint_limits_if_serialisable():
 def test_unsaveable_limits_and_metadata():
     sk = Skeleton([Segment("a", None), Segment("b", "a", limits=object())])
     with pytest.raises(TypeError, match="to_dict"):
-        skeleton_to_dict(sk)
+        jf.skeleton_to_dict(sk)
     for bad in ({1: "x"}, {"f": object()}, {"__tuple__": 1}, {"a": np.array(["s"])}):
         with pytest.raises((TypeError, ValueError)):
-            skeleton_to_dict(Skeleton([Segment("a", None)], metadata=bad))
+            jf.skeleton_to_dict(Skeleton([Segment("a", None)], metadata=bad))
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -173,93 +165,93 @@ def test_motion_round_trip_exact(seed, tmp_path):
     r[3, 2, 1] = np.nan
     t = rng.normal(size=(17, 3))
     mo = Motion(r, t, float(rng.uniform(1, 300)))
-    back = motion_from_dict(json.loads(json.dumps(motion_to_dict(mo), allow_nan=False)))
+    back = jf.motion_from_dict(json.loads(json.dumps(jf.motion_to_dict(mo), allow_nan=False)))
     np.testing.assert_array_equal(back.rotations, mo.rotations)  # NaN == NaN here
     np.testing.assert_array_equal(back.root_translation, mo.root_translation)
     assert back.fps == mo.fps
-    path = save_motion(tmp_path / "m.json", mo)
-    back = load_motion(path)
+    path = jf.save_motion(tmp_path / "m.json", mo)
+    back = jf.load_motion(path)
     np.testing.assert_array_equal(back.rotations, mo.rotations)
     empty = Motion(np.zeros((0, 5, 3)), np.zeros((0, 3)), 25.0)
-    assert motion_from_dict(motion_to_dict(empty)).rotations.shape == (0, 5, 3)
+    assert jf.motion_from_dict(jf.motion_to_dict(empty)).rotations.shape == (0, 5, 3)
 
 
 def test_motion_errors():
     mo = Motion(np.zeros((4, 3, 3)), np.zeros((4, 3)), 30.0)
     sk3 = Skeleton([Segment("a", None), Segment("b", "a"), Segment("c", "b")])
     sk2 = Skeleton([Segment("a", None), Segment("b", "a")])
-    d = motion_to_dict(mo, sk3)
+    d = jf.motion_to_dict(mo, sk3)
     assert d["segment_names"] == ["a", "b", "c"]
     with pytest.raises(ValueError, match="segments"):
-        motion_to_dict(mo, sk2)
+        jf.motion_to_dict(mo, sk2)
     with pytest.raises(ValueError, match="segments"):
-        motion_from_dict(d, sk2)
+        jf.motion_from_dict(d, sk2)
     renamed = Skeleton([Segment("a", None), Segment("b", "a"), Segment("z", "b")])
     with pytest.raises(ValueError, match="names"):
-        motion_from_dict(d, renamed)
+        jf.motion_from_dict(d, renamed)
     with pytest.raises(ValueError, match="shape"):
-        motion_from_dict({**d, "n_frames": 5})
+        jf.motion_from_dict({**d, "n_frames": 5})
     with pytest.raises(ValueError, match="shape"):
-        motion_from_dict({**d, "root_translation": [[0, 0]] * 4})
+        jf.motion_from_dict({**d, "root_translation": [[0, 0]] * 4})
     with pytest.raises(ValueError, match="format"):
-        motion_from_dict({**d, "format": "fauna_nb.skeleton"})
+        jf.motion_from_dict({**d, "format": "fauna_nb.skeleton"})
     with pytest.raises(ValueError, match="version"):
-        motion_from_dict({**d, "version": 2})
+        jf.motion_from_dict({**d, "version": 2})
     with pytest.raises(ValueError, match="missing key 'fps'"):
-        motion_from_dict({k: v for k, v in d.items() if k != "fps"})
+        jf.motion_from_dict({k: v for k, v in d.items() if k != "fps"})
     inf = Motion(np.full((1, 1, 3), np.inf), np.zeros((1, 3)))
     with pytest.raises(ValueError, match="infinite"):
-        motion_to_dict(inf)
+        jf.motion_to_dict(inf)
 
 
 def test_skeleton_errors(tmp_path):
-    d = skeleton_to_dict(random_skeleton())
+    d = jf.skeleton_to_dict(random_skeleton())
     with pytest.raises(ValueError, match="format"):
-        skeleton_from_dict({**d, "format": "other"})
+        jf.skeleton_from_dict({**d, "format": "other"})
     with pytest.raises(ValueError, match="version"):
-        skeleton_from_dict({**d, "version": 0})
+        jf.skeleton_from_dict({**d, "version": 0})
     bad = json.loads(json.dumps(d))
     bad["segments"][2]["rest_translation"] = [1.0, 2.0]
     with pytest.raises(ValueError, match=r"segment 2 .*rest_translation must have shape \(3,\)"):
-        skeleton_from_dict(bad)
+        jf.skeleton_from_dict(bad)
     bad = json.loads(json.dumps(d))
     del bad["segments"][1]["parent"]
     with pytest.raises(ValueError, match="missing key 'parent'"):
-        skeleton_from_dict(bad)
+        jf.skeleton_from_dict(bad)
     bad = json.loads(json.dumps(d))
     bad["segments"][1]["volume"] = {"shape": "cube"}
     with pytest.raises(ValueError):
-        skeleton_from_dict(bad)
+        jf.skeleton_from_dict(bad)
     bad = json.loads(json.dumps(d))
     bad["segments"][1]["parent"] = "nobody"
     with pytest.raises(ValueError, match="parents that do not exist"):
-        skeleton_from_dict(bad)
+        jf.skeleton_from_dict(bad)
     with pytest.raises(ValueError, match="segments"):
-        skeleton_from_dict({**d, "segments": []})
+        jf.skeleton_from_dict({**d, "segments": []})
     p = tmp_path / "junk.json"
     p.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
-        load_skeleton(p)
+        jf.load_skeleton(p)
     p.write_text("[1, 2]")
     with pytest.raises(ValueError, match="JSON object"):
-        load_skeleton(p)
+        jf.load_skeleton(p)
     with pytest.raises(TypeError):
-        skeleton_to_dict("skeleton")
+        jf.skeleton_to_dict("skeleton")
 
 
 def test_atomic_overwrite(tmp_path):
     path = tmp_path / "sk.json"
     path.write_text("old contents")
-    save_skeleton(path, random_skeleton())
-    assert_same_skeleton(load_skeleton(path), random_skeleton())
+    jf.save_skeleton(path, random_skeleton())
+    assert_same_skeleton(jf.load_skeleton(path), random_skeleton())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sk.json"]
     # a failing save leaves the old file untouched and no temporary file behind
     bad = Skeleton([Segment("a", None)], metadata={"x": object()})
     with pytest.raises(TypeError):
-        save_skeleton(path, bad)
-    assert_same_skeleton(load_skeleton(path), random_skeleton())
+        jf.save_skeleton(path, bad)
+    assert_same_skeleton(jf.load_skeleton(path), random_skeleton())
     with pytest.raises(FileNotFoundError):
-        save_skeleton(tmp_path / "missing" / "sk.json", random_skeleton())
+        jf.save_skeleton(tmp_path / "missing" / "sk.json", random_skeleton())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sk.json"]
 
 
@@ -267,24 +259,24 @@ def test_file_errors_are_json_format_errors_naming_the_file(tmp_path):
     from fauna_nb.io.json_format import JSONFormatError
 
     sk = Skeleton([Segment("a", None, length=1.0), Segment("b", "a", (0, 0, 1.0))])
-    p = save_skeleton(tmp_path / "sk.json", sk)
+    p = jf.save_skeleton(tmp_path / "sk.json", sk)
     doc = json.loads(p.read_text())
     del doc["segments"][1]["parent"]
     p.write_text(json.dumps(doc))
     with pytest.raises(JSONFormatError, match=r"sk\.json: .*missing key 'parent'"):
-        load_skeleton(p)
+        jf.load_skeleton(p)
     p.write_bytes(b'{"format": "fauna_nb.skeleton", "name": "\xff"}')
     with pytest.raises(JSONFormatError, match=r"sk\.json: not UTF-8"):
-        load_skeleton(p)
+        jf.load_skeleton(p)
     p.write_text("[" * 100_000 + "]" * 100_000)
     with pytest.raises(JSONFormatError, match=r"sk\.json: JSON nested 100000 levels deep"):
-        load_skeleton(p)
-    doc = json.loads(save_skeleton(tmp_path / "ok.json", sk).read_text())
+        jf.load_skeleton(p)
+    doc = json.loads(jf.save_skeleton(tmp_path / "ok.json", sk).read_text())
     doc["name"] = None
     p.write_text(json.dumps(doc))
     with pytest.raises(JSONFormatError, match="name must be a string"):
-        load_skeleton(p)
-    m = save_motion(tmp_path / "m.json", Motion.rest(sk, 2), sk)
+        jf.load_skeleton(p)
+    m = jf.save_motion(tmp_path / "m.json", Motion.rest(sk, 2), sk)
     m.write_text(m.read_text().replace('"fps"', '"fp"'))
     with pytest.raises(JSONFormatError, match=r"m\.json: motion: missing key 'fps'"):
-        load_motion(m, sk)
+        jf.load_motion(m, sk)

@@ -8,17 +8,8 @@ import numpy as np
 import pytest
 
 from fauna_nb.model import Pose, Segment, Skeleton, forward_kinematics
+from fauna_nb.model import supersegments as sseg
 from fauna_nb.model.rotations import matrix_from_axis_angle, matrix_from_euler
-from fauna_nb.model.supersegments import (
-    Supersegment,
-    Supersegments,
-    apply_supersegment_rotation,
-    auto_supersegments,
-    chain_rotation,
-    merge,
-    prorate,
-    split,
-)
 
 
 def _tree(rest=(0.0, 0.0, 0.0)):
@@ -50,45 +41,46 @@ def _horse():
 
 # ------------------------------------------------------------------ Supersegment
 def test_supersegment_validation_and_fractions():
-    ss = Supersegment("neck", ("a", "b", "c"))
+    ss = sseg.Supersegment("neck", ("a", "b", "c"))
     assert ss.weights == (1.0, 1.0, 1.0)
     np.testing.assert_allclose(ss.fractions, [1 / 3] * 3)
-    w = Supersegment("neck", ("a", "b"), (1, 3))
+    w = sseg.Supersegment("neck", ("a", "b"), (1, 3))
     np.testing.assert_allclose(w.fractions, [0.25, 0.75])
     with pytest.raises(ValueError, match="weights"):
-        Supersegment("x", ("a", "b"), (1.0,))
+        sseg.Supersegment("x", ("a", "b"), (1.0,))
     with pytest.raises(ValueError, match="weights"):
-        Supersegment("x", ("a", "b"), (1.0, -1.0))
+        sseg.Supersegment("x", ("a", "b"), (1.0, -1.0))
     with pytest.raises(ValueError, match="weights"):
-        Supersegment("x", ("a", "b"), (0.0, 0.0))
+        sseg.Supersegment("x", ("a", "b"), (0.0, 0.0))
     with pytest.raises(ValueError, match="at least one"):
-        Supersegment("x", ())
+        sseg.Supersegment("x", ())
     with pytest.raises(ValueError, match="repeats"):
-        Supersegment("x", ("a", "a"))
+        sseg.Supersegment("x", ("a", "a"))
     with pytest.raises(TypeError):
-        Supersegment("x", "abc")
+        sseg.Supersegment("x", "abc")
     with pytest.raises(ValueError):
-        Supersegment("", ("a",))
+        sseg.Supersegment("", ("a",))
 
 
 def test_supersegments_validation():
     sk = _tree()
     with pytest.raises(ValueError, match="not a chain"):
-        Supersegments((Supersegment("x", ("s1", "s3")),), sk)
+        sseg.Supersegments((sseg.Supersegment("x", ("s1", "s3")),), sk)
     with pytest.raises(ValueError, match="not in skeleton"):
-        Supersegments((Supersegment("x", ("zz",)),), sk)
+        sseg.Supersegments((sseg.Supersegment("x", ("zz",)),), sk)
     with pytest.raises(ValueError, match="two supersegments"):
-        Supersegments((Supersegment("x", ("s1",)), Supersegment("y", ("s1", "s2"))), sk)
+        sseg.Supersegments(
+            (sseg.Supersegment("x", ("s1",)), sseg.Supersegment("y", ("s1", "s2"))), sk)
     with pytest.raises(ValueError, match="unique"):
-        Supersegments((Supersegment("x", ("s1",)), Supersegment("x", ("s2",))), sk)
+        sseg.Supersegments((sseg.Supersegment("x", ("s1",)), sseg.Supersegment("x", ("s2",))), sk)
     with pytest.raises(TypeError):
-        Supersegments((("s1",),), sk)
+        sseg.Supersegments((("s1",),), sk)
 
 
 # ------------------------------------------------------------------ automatic chains
 def test_auto_supersegments_small_tree():
     sk = _tree()
-    ss = auto_supersegments(sk)
+    ss = sseg.auto_supersegments(sk)
     got = {s.name: s.segments for s in ss}
     assert got == {
         "spine": ("s1", "s2", "s3"),
@@ -111,14 +103,14 @@ def test_auto_supersegments_small_tree():
 def test_auto_supersegments_without_groups_end_at_branches():
     segs = [Segment("a", None), Segment("b", "a"), Segment("c", "b"), Segment("d", "c"),
             Segment("e", "c")]
-    ss = auto_supersegments(Skeleton(segs))
+    ss = sseg.auto_supersegments(Skeleton(segs))
     assert [s.segments for s in ss] == [("a", "b", "c"), ("d",), ("e",)]
     assert ss.names == ["a", "d", "e"]
 
 
 def test_auto_supersegments_horse():
     sk = _horse()
-    ss = auto_supersegments(sk)
+    ss = sseg.auto_supersegments(sk)
     multi = {s.name: s.segments for s in ss.multi()}
     assert set(multi) == {"lumbar", "thoracic", "cervical", "caudal", "head",
                           "LF", "RF", "LH", "RH"}
@@ -139,50 +131,51 @@ def test_auto_supersegments_horse():
 # ------------------------------------------------------------------ split / merge
 def test_split_merge_round_trip():
     sk = _tree()
-    ss = auto_supersegments(sk)
-    parts = split(ss, "spine", "s2")
+    ss = sseg.auto_supersegments(sk)
+    parts = sseg.split(ss, "spine", "s2")
     assert parts.names[:2] == ["spine/1", "spine/2"]
     assert parts["spine/1"].segments == ("s1",)
     assert parts["spine/2"].segments == ("s2", "s3")
-    finer = split(parts, "spine/2", "s3")
+    finer = sseg.split(parts, "spine/2", "s3")
     assert finer["spine/2/2"].segments == ("s3",)
-    back = merge(merge(finer, "spine/2/1", "spine/2/2"), "spine/1", "spine/2")
+    back = sseg.merge(sseg.merge(finer, "spine/2/1", "spine/2/2"), "spine/1", "spine/2")
     assert back == ss
     # weights survive a round trip
-    w = Supersegments(
-        tuple(Supersegment(s.name, s.segments, tuple(range(1, len(s) + 1))) for s in ss), sk)
-    assert merge(split(w, "L", "L2"), "L/2", "L/1") == w  # order of a and b does not matter
+    w = sseg.Supersegments(
+        tuple(sseg.Supersegment(s.name, s.segments, tuple(range(1, len(s) + 1))) for s in ss), sk)
+    # the order of a and b does not matter
+    assert sseg.merge(sseg.split(w, "L", "L2"), "L/2", "L/1") == w
 
 
 def test_merge_adjacent_groups_and_custom_names():
     sk = _tree()
-    ss = auto_supersegments(sk)
-    m = merge(ss, "spine", "neck", name="axial")
+    ss = sseg.auto_supersegments(sk)
+    m = sseg.merge(ss, "spine", "neck", name="axial")
     assert m["axial"].segments == ("s1", "s2", "s3", "n1", "n2")
     assert "spine" not in m and "neck" not in m
-    assert merge(ss, "neck", "head")["neck+head"].segments == ("n1", "n2", "head")
-    s = split(ss, "L", "L1", names=("thigh", "shank"))
+    assert sseg.merge(ss, "neck", "head")["neck+head"].segments == ("n1", "n2", "head")
+    s = sseg.split(ss, "L", "L1", names=("thigh", "shank"))
     assert s["thigh"].segments == ("L0",) and s["shank"].segments == ("L1", "L2")
 
 
 def test_split_merge_bad_input():
-    ss = auto_supersegments(_tree())
+    ss = sseg.auto_supersegments(_tree())
     with pytest.raises(ValueError, match="not adjacent"):
-        merge(ss, "L", "R")
+        sseg.merge(ss, "L", "R")
     with pytest.raises(ValueError, match="not adjacent"):
-        merge(ss, "spine", "head")
+        sseg.merge(ss, "spine", "head")
     with pytest.raises(ValueError, match="itself"):
-        merge(ss, "L", "L")
+        sseg.merge(ss, "L", "L")
     with pytest.raises(ValueError, match="first segment"):
-        split(ss, "L", "L0")
+        sseg.split(ss, "L", "L0")
     with pytest.raises(ValueError, match="not in supersegment"):
-        split(ss, "L", "R1")
+        sseg.split(ss, "L", "R1")
     with pytest.raises(KeyError):
-        split(ss, "nope", "L1")
+        sseg.split(ss, "nope", "L1")
     with pytest.raises(ValueError, match="already used"):
-        split(ss, "L", "L1", names=("R", "x"))
+        sseg.split(ss, "L", "L1", names=("R", "x"))
     with pytest.raises(TypeError):
-        split([], "L", "L1")
+        sseg.split([], "L", "L1")
 
 
 # ------------------------------------------------------------------ pro-rating
@@ -200,10 +193,10 @@ def _compose(angles, rests=None, seq="XYZ"):
 @pytest.mark.parametrize("seq", ["XYZ", "ZXY", "ZYX"])
 def test_prorate_composes_back_identity_rest(seq):
     rng = np.random.default_rng(7)
-    chain = Supersegment("neck", tuple(f"C{i}" for i in range(7, 0, -1)))
+    chain = sseg.Supersegment("neck", tuple(f"C{i}" for i in range(7, 0, -1)))
     for _ in range(20):
         total = rng.uniform(-1.5, 1.5, 3)
-        angles = prorate(total, chain, seq)
+        angles = sseg.prorate(total, chain, seq)
         assert angles.shape == (7, 3)
         e, _ = _compose(angles, seq=seq)
         np.testing.assert_allclose(e, matrix_from_euler(total, seq), atol=1e-12)
@@ -211,36 +204,36 @@ def test_prorate_composes_back_identity_rest(seq):
 
 def test_prorate_uniform_shares_the_angle_equally():
     chain = ("a", "b", "c", "d")
-    angles = prorate([0.8, 0.0, 0.0], chain)
+    angles = sseg.prorate([0.8, 0.0, 0.0], chain)
     np.testing.assert_allclose(angles, [[0.2, 0, 0]] * 4, atol=1e-14)
-    w = Supersegment("w", chain, (1, 1, 2, 4))
-    np.testing.assert_allclose(prorate([0.8, 0, 0], w)[:, 0], [0.1, 0.1, 0.2, 0.4], atol=1e-14)
+    w = sseg.Supersegment("w", chain, (1, 1, 2, 4))
+    np.testing.assert_allclose(sseg.prorate([0.8, 0, 0], w)[:, 0], [0.1, 0.1, 0.2, 0.4], atol=1e-14)
 
 
 def test_prorate_weights_and_matrix_and_rotvec():
     rng = np.random.default_rng(8)
-    chain = Supersegment("tail", ("a", "b", "c"), (0.5, 2.0, 1.0))
+    chain = sseg.Supersegment("tail", ("a", "b", "c"), (0.5, 2.0, 1.0))
     m = matrix_from_axis_angle(rng.normal(size=3), 2.0)
-    e, _ = _compose(prorate(m, chain))
+    e, _ = _compose(sseg.prorate(m, chain))
     np.testing.assert_allclose(e, m, atol=1e-12)
     # more than half a turn only as a rotation vector: 3 * 100 degrees about x
     rv = np.array([np.radians(300.0), 0, 0])
-    angles = prorate(rv, ("a", "b", "c"), kind="rotvec")
+    angles = sseg.prorate(rv, ("a", "b", "c"), kind="rotvec")
     np.testing.assert_allclose(angles[:, 0], np.radians(100.0), atol=1e-12)
     e, _ = _compose(angles)
     np.testing.assert_allclose(e, matrix_from_axis_angle([1, 0, 0], rv[0]), atol=1e-12)
-    np.testing.assert_allclose(prorate(np.zeros(3), chain, kind="rotvec"), 0.0, atol=1e-15)
+    np.testing.assert_allclose(sseg.prorate(np.zeros(3), chain, kind="rotvec"), 0.0, atol=1e-15)
 
 
 def test_prorate_composes_back_with_rest_rotations():
     """With the skeleton's rest rotations, the last segment turns by exactly R: E = R E0."""
     sk = _tree(rest=(0.2, -0.3, 0.4))
-    chain = auto_supersegments(sk)["spine"]
+    chain = sseg.auto_supersegments(sk)["spine"]
     rests = sk.rest_rotations[sk.indices(chain.segments)]
     rng = np.random.default_rng(9)
     for _ in range(10):
         total = rng.uniform(-1, 1, 3)
-        angles = prorate(total, chain, skeleton=sk)
+        angles = sseg.prorate(total, chain, skeleton=sk)
         e, e0 = _compose(angles, rests)
         np.testing.assert_allclose(e, matrix_from_euler(total) @ e0, atol=1e-12)
 
@@ -248,31 +241,31 @@ def test_prorate_composes_back_with_rest_rotations():
 def test_prorate_bad_input():
     chain = ("a", "b")
     with pytest.raises(ValueError, match="shape"):
-        prorate([1.0, 2.0], chain)
+        sseg.prorate([1.0, 2.0], chain)
     with pytest.raises(ValueError, match="orthonormal"):
-        prorate(np.ones((3, 3)), chain)
+        sseg.prorate(np.ones((3, 3)), chain)
     with pytest.raises(ValueError, match="kind"):
-        prorate([0, 0, 0], chain, kind="quat")
+        sseg.prorate([0, 0, 0], chain, kind="quat")
     with pytest.raises(ValueError, match="finite"):
-        prorate([np.nan, 0, 0], chain)
+        sseg.prorate([np.nan, 0, 0], chain)
     with pytest.raises(TypeError):
-        prorate([0, 0, 0], "ab")
+        sseg.prorate([0, 0, 0], "ab")
     with pytest.raises(ValueError, match="not a chain"):
-        prorate([0, 0, 0], ("s1", "s3"), skeleton=_tree())
+        sseg.prorate([0, 0, 0], ("s1", "s3"), skeleton=_tree())
 
 
 def test_apply_supersegment_rotation_moves_only_the_chain():
     sk = _tree(rest=(0.1, 0.0, -0.2))
-    ss = auto_supersegments(sk)
+    ss = sseg.auto_supersegments(sk)
     neck = ss["spine"]
     pose = Pose(np.random.default_rng(1).normal(0, 0.2, (sk.n_segments, 3)), [0.1, 0.2, 0.3])
     total = np.array([0.3, -0.2, 0.5])
-    new = apply_supersegment_rotation(pose, sk, neck, total)
+    new = sseg.apply_supersegment_rotation(pose, sk, neck, total)
     idx = sk.indices(neck.segments)
     others = np.setdiff1d(np.arange(sk.n_segments), idx)
     np.testing.assert_array_equal(new.rotations[others], pose.rotations[others])
     np.testing.assert_array_equal(new.root_translation, pose.root_translation)
-    np.testing.assert_allclose(chain_rotation(sk, new, neck), matrix_from_euler(total),
+    np.testing.assert_allclose(sseg.chain_rotation(sk, new, neck), matrix_from_euler(total),
                                atol=1e-12)
     # world check: last segment's orientation = base frame @ Q_1 @ R @ E0
     w = forward_kinematics(sk, new)
@@ -281,21 +274,21 @@ def test_apply_supersegment_rotation_moves_only_the_chain():
     np.testing.assert_allclose(w[idx[-1], :3, :3], q[0] @ matrix_from_euler(total) @ e0,
                                atol=1e-12)
     # relative: adds on top of the current total
-    rel = apply_supersegment_rotation(new, sk, neck, [0.0, 0.0, 0.2], relative=True)
-    np.testing.assert_allclose(chain_rotation(sk, rel, neck),
+    rel = sseg.apply_supersegment_rotation(new, sk, neck, [0.0, 0.0, 0.2], relative=True)
+    np.testing.assert_allclose(sseg.chain_rotation(sk, rel, neck),
                                matrix_from_euler([0, 0, 0.2]) @ matrix_from_euler(total),
                                atol=1e-12)
     with pytest.raises(ValueError, match="segments"):
-        apply_supersegment_rotation(Pose(np.zeros((3, 3))), sk, neck, total)
+        sseg.apply_supersegment_rotation(Pose(np.zeros((3, 3))), sk, neck, total)
     with pytest.raises(TypeError):
-        apply_supersegment_rotation("pose", sk, neck, total)
+        sseg.apply_supersegment_rotation("pose", sk, neck, total)
 
 
 def test_horse_neck_three_dof_drive_21():
     sk = _horse()
-    neck = auto_supersegments(sk)["cervical"]
-    pose = apply_supersegment_rotation(Pose.rest(sk), sk, neck, [0.35, 0.2, 0.0])
+    neck = sseg.auto_supersegments(sk)["cervical"]
+    pose = sseg.apply_supersegment_rotation(Pose.rest(sk), sk, neck, [0.35, 0.2, 0.0])
     idx = sk.indices(neck.segments)
     assert np.count_nonzero(np.abs(pose.rotations[idx]).sum(axis=1) > 0) == 7
-    np.testing.assert_allclose(chain_rotation(sk, pose, neck),
+    np.testing.assert_allclose(sseg.chain_rotation(sk, pose, neck),
                                matrix_from_euler([0.35, 0.2, 0.0]), atol=1e-12)

@@ -7,16 +7,7 @@ import pandas as pd
 import pytest
 from synthetic_gaits import make_biped_walk, make_gait
 
-from fauna_nb.motion import (
-    classify_gait,
-    compute_footfall_sequence,
-    compute_limb_phases,
-    compute_range_of_motion,
-    compute_stride_table,
-    detect_hoof_events,
-    detect_zeni_events,
-    normalize_cycles,
-)
+from fauna_nb.motion import gait as fg
 
 GAITS = ["walk", "trot", "canter", "gallop"]
 
@@ -37,7 +28,7 @@ def _timing_errors(sg, events):
 @pytest.mark.parametrize("noise", [0.0, 0.001])
 def test_events_within_one_frame(gait, noise):
     sg = make_gait(gait, noise=noise, seed=7)
-    ev = detect_hoof_events(sg.to_dataframe())
+    ev = fg.detect_hoof_events(sg.to_dataframe())
     errs = np.concatenate(list(_timing_errors(sg, ev).values()))
     assert len(errs) >= 28
     assert np.abs(errs).max() < 1.0
@@ -48,7 +39,7 @@ def test_events_within_one_frame(gait, noise):
 @pytest.mark.parametrize("gait", GAITS)
 def test_stride_table_duty_factor_and_length(gait):
     sg = make_gait(gait, noise=0.001, seed=3)
-    st = compute_stride_table(detect_hoof_events(sg.to_dataframe()))
+    st = fg.compute_stride_table(fg.detect_hoof_events(sg.to_dataframe()))
     assert list(st.index.names) == ["limb", "stride"]
     assert set(st.index.get_level_values("limb")) == {"LF", "RF", "LH", "RH"}
     assert np.abs(st["duty_factor"] - sg.duty_factor).max() < 0.02
@@ -61,7 +52,7 @@ def test_stride_table_duty_factor_and_length(gait):
 @pytest.mark.parametrize("gait", GAITS)
 def test_limb_phase_within_002(gait):
     sg = make_gait(gait, noise=0.001, seed=11)
-    ph = compute_limb_phases(detect_hoof_events(sg.to_dataframe()))
+    ph = fg.compute_limb_phases(fg.detect_hoof_events(sg.to_dataframe()))
     assert len(ph) >= 3
     for side in "LR":
         lp = ph[f"limb_phase_{side}"].to_numpy()
@@ -72,7 +63,7 @@ def test_limb_phase_within_002(gait):
 @pytest.mark.parametrize("gait", GAITS + ["pace"])
 def test_classification(gait):
     sg = make_gait(gait, noise=0.001, seed=5)
-    cl = classify_gait(detect_hoof_events(sg.to_dataframe()))
+    cl = fg.classify_gait(fg.detect_hoof_events(sg.to_dataframe()))
     assert (cl["gait"] == gait).all(), cl[["gait", "limb_phase", "hind_pair_phase",
                                            "fore_pair_phase", "duty_factor"]]
     if gait in ("canter", "gallop"):
@@ -82,30 +73,30 @@ def test_classification(gait):
 
 
 def test_footfall_sequences():
-    walk = compute_limb_phases(detect_hoof_events(make_gait("walk").to_dataframe()))
-    assert set(compute_footfall_sequence(walk)) == {"LH LF RH RF"}
-    trot = compute_limb_phases(detect_hoof_events(make_gait("trot").to_dataframe()))
-    assert set(compute_footfall_sequence(trot)) == {"LH+RF RH+LF"}
-    gallop = compute_limb_phases(detect_hoof_events(make_gait("gallop").to_dataframe()),
+    walk = fg.compute_limb_phases(fg.detect_hoof_events(make_gait("walk").to_dataframe()))
+    assert set(fg.compute_footfall_sequence(walk)) == {"LH LF RH RF"}
+    trot = fg.compute_limb_phases(fg.detect_hoof_events(make_gait("trot").to_dataframe()))
+    assert set(fg.compute_footfall_sequence(trot)) == {"LH+RF RH+LF"}
+    gallop = fg.compute_limb_phases(fg.detect_hoof_events(make_gait("gallop").to_dataframe()),
                                  reference="RH")
-    assert set(compute_footfall_sequence(gallop)) == {"RH LH RF LF"}
+    assert set(fg.compute_footfall_sequence(gallop)) == {"RH LH RF LF"}
 
 
 def test_events_from_mapping_and_validation():
     sg = make_gait("walk")
-    ev = detect_hoof_events(sg.hooves, sg.fs)
+    ev = fg.detect_hoof_events(sg.hooves, sg.fs)
     assert list(ev.columns) == ["limb", "event", "frame", "time", "x", "y", "z"]
     assert (np.diff(ev["time"]) >= 0).all()
     on = ev[ev.event == "on"]
     np.testing.assert_allclose(on["y"], 0.0, atol=1e-12)  # stance position on the ground
     with pytest.raises(ValueError, match="fs"):
-        detect_hoof_events(sg.hooves)
+        fg.detect_hoof_events(sg.hooves)
     with pytest.raises(KeyError, match="LF"):
-        detect_hoof_events(pd.DataFrame({("x", "position", "x"): [0.0]}), 60)
+        fg.detect_hoof_events(pd.DataFrame({("x", "position", "x"): [0.0]}), 60)
     with pytest.raises(ValueError, match="speed_threshold"):
-        detect_hoof_events(sg.hooves, 60, speed_threshold=-1)
+        fg.detect_hoof_events(sg.hooves, 60, speed_threshold=-1)
     with pytest.raises(ValueError, match="shape"):
-        detect_hoof_events({"LF": np.zeros((5, 2))}, 60)
+        fg.detect_hoof_events({"LF": np.zeros((5, 2))}, 60)
 
 
 def test_zeni_on_synthetic_walk():
@@ -117,7 +108,7 @@ def test_zeni_on_synthetic_walk():
     r = swing / sg.stride_s
     s_star = (4 - np.sqrt(16 - 12 * r)) / 6  # where toe speed reaches the pelvis speed
     for side in "LR":
-        ev = detect_zeni_events(sg.hooves[f"{side}_heel"], sg.hooves[f"{side}_toe"], sg.pelvis,
+        ev = fg.detect_zeni_events(sg.hooves[f"{side}_heel"], sg.hooves[f"{side}_toe"], sg.pelvis,
                                 sg.fs, limb=side)
         hs = ev[ev.event == "on"].frame.to_numpy()
         to = ev[ev.event == "off"].frame.to_numpy()
@@ -126,7 +117,7 @@ def test_zeni_on_synthetic_walk():
         zeni_to = (sg.off_times[side] + s_star * swing) * sg.fs
         zeni_to = zeni_to[zeni_to < len(sg.pelvis) - 2]
         assert len(to) == len(zeni_to) and np.abs(to - zeni_to).max() < 1.0
-    st = compute_stride_table(ev)
+    st = fg.compute_stride_table(ev)
     assert np.abs(st["duration"] - sg.stride_s).max() < 1 / sg.fs
 
 
@@ -149,7 +140,7 @@ def test_contacts_on_cmu_clip_are_consistent():
     names = sk.names
     for side in ("Left", "Right"):
         toe = jp[:, names.index(f"{side}ToeBase")]
-        ev = detect_hoof_events({side: toe}, motion.fps, contact_tolerance=0.01,
+        ev = fg.detect_hoof_events({side: toe}, motion.fps, contact_tolerance=0.01,
                                 lift_distance=0.02, lift_height=0.02)
         on = ev[ev.event == "on"].frame.to_numpy()
         off = ev[ev.event == "off"].frame.to_numpy()
@@ -175,7 +166,7 @@ def test_normalize_cycles_and_range_of_motion():
                       index=pd.Index(np.arange(n), name="frame"))
     df.columns = pd.MultiIndex.from_tuples(df.columns, names=["segment", "quantity", "component"])
     on = (0.13 + T * np.arange(5)) * fs  # sub-frame cycle starts
-    cyc = normalize_cycles(df, on)
+    cyc = fg.normalize_cycles(df, on)
     assert list(cyc.index.names) == ["stride", "percent"]
     assert cyc.index.get_level_values("stride").unique().tolist() == [0, 1, 2, 3]
     pct = np.linspace(0, 100, 101)
@@ -183,14 +174,14 @@ def test_normalize_cycles_and_range_of_motion():
     for k in range(4):
         got = cyc.xs(k, level="stride")[("LF_fetlock", "angle", "flexion")].to_numpy()
         assert np.abs(got - expect).max() < 0.05
-    cubic = normalize_cycles(df, on, method="cubic")
+    cubic = fg.normalize_cycles(df, on, method="cubic")
     assert np.abs(cubic.xs(1, level="stride").iloc[:, 0].to_numpy() - expect).max() < 1e-3
-    rom = compute_range_of_motion(cyc)
+    rom = fg.compute_range_of_motion(cyc)
     assert list(rom.index.names) == ["segment", "quantity", "component", "stride"]
     assert np.abs(rom["range"] - 40).max() < 0.05
     assert (rom["percent_at_max"] == 25).all() and (rom["percent_at_min"] == 75).all()
     with pytest.raises(ValueError, match="two cycle"):
-        normalize_cycles(df, [3.0])
+        fg.normalize_cycles(df, [3.0])
 
 
 def test_stride_table_is_never_silently_empty():
@@ -199,11 +190,11 @@ def test_stride_table_is_never_silently_empty():
     empty = pd.DataFrame({"limb": [], "event": [], "frame": [], "time": []})
     empty.attrs["fps"] = 30.0
     with pytest.warns(StrideWarning, match="no hoof events"):
-        assert len(compute_stride_table(empty)) == 0
+        assert len(fg.compute_stride_table(empty)) == 0
     one = pd.DataFrame({"limb": ["LF", "LF", "RH", "RH", "RH"],
                         "event": ["on", "off", "on", "off", "on"],
                         "frame": [2.0, 8.0, 1.0, 6.0, 21.0], "time": [0.0] * 5})
     one.attrs["fps"] = 30.0
     with pytest.warns(StrideWarning, match=r"\['LF'\]"):
-        st = compute_stride_table(one)
+        st = fg.compute_stride_table(one)
     assert list(st.index.get_level_values("limb")) == ["RH"]

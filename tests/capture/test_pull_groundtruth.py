@@ -47,23 +47,16 @@ def test_exact(request, subject, method):
 
 
 @pytest.mark.parametrize("method", ["torque", "lsq"])
-def test_human_noisy(cmu_walk_side, method):
-    skeleton, truth, camera = cmu_walk_side
+@pytest.mark.parametrize("subject", sorted(SUBJECTS))
+def test_noisy(request, subject, method):
+    fixture, angles, _ = SUBJECTS[subject]
+    skeleton, truth, camera = request.getfixturevalue(fixture)
+    seed = {"human": 1, "horse": 2}[subject]
     r = ground_truth_pull(skeleton, truth, camera, method=method, noise_px=1.0,
-                          angle_segments=HUMAN_ANGLES, seed=1)
+                          angle_segments=angles, seed=seed)
     assert r.joint_error_pct <= 5.0
     assert r.residual_px < 2.5
     assert r.angle_rms_deg < r.init_angle_rms_deg
-
-
-@pytest.mark.parametrize("method", ["torque", "lsq"])
-def test_horse_noisy(horse_walk_side, method):
-    skeleton, truth, camera = horse_walk_side
-    r = ground_truth_pull(skeleton, truth, camera, method=method, noise_px=1.0,
-                          angle_segments=HORSE_ANGLES, seed=2)
-    assert r.joint_error_pct <= 5.0
-    assert r.residual_px < 2.5
-    assert np.isfinite(r.angle_rms_deg)
 
 
 def test_pulled_frames_exclude_anchor_frame(horse_walk_side):

@@ -241,6 +241,14 @@ def test_fuzz_dlc_h5_bytes(folder, h5_seeds, which, cut, flips):
 _H5_EDITS = ["drop_dataset", "drop_attr", "object_attr", "garbage_attr", "codes_out",
              "shape", "dtype_str", "nlevels", "pickle_global", "pickle_junk"]
 
+#: HDF5 edit -> (which dataset, its new contents from the old and the fuzz pick)
+_REWRITES = {
+    "codes_out": (lambda d: "label" in d, lambda v, pick: v + (pick % 7) - 3),
+    "shape": (lambda d: d.endswith("values"),
+              lambda v, pick: v.reshape(-1)[: max(1, v.size - pick % 5)]),
+    "dtype_str": (lambda d: d.endswith("values"), lambda v, pick: v.astype("S8")),
+}
+
 
 @settings(FUZZ, max_examples=50)
 @given(which=st.integers(0, 3), edits=st.lists(st.sampled_from(_H5_EDITS), min_size=1,
@@ -273,27 +281,13 @@ def test_fuzz_dlc_h5_structure(folder, h5_seeds, which, edits, pick):
                 node.attrs[attrs[pick % len(attrs)]] = np.bytes_(b"(lp0\n(I1\n" * (pick % 5))
             elif e == "pickle_junk" and attrs:
                 node.attrs[attrs[pick % len(attrs)]] = np.arange(pick % 4)
-            elif e == "codes_out":
-                for d in dsets:
-                    if "label" in d and d in g:
-                        codes = g[d][()]
-                        del g[d]
-                        g[d] = codes + (pick % 7) - 3
-                        break
-            elif e == "shape":
-                for d in dsets:
-                    if d.endswith("values") and d in g:
-                        v = g[d][()]
-                        del g[d]
-                        g[d] = v.reshape(-1)[: max(1, v.size - pick % 5)]
-                        break
-            elif e == "dtype_str":
-                for d in dsets:
-                    if d.endswith("values") and d in g:
-                        v = g[d][()]
-                        del g[d]
-                        g[d] = v.astype("S8")
-                        break
+            elif e in _REWRITES:  # the first matching dataset, rewritten
+                wanted, rewrite = _REWRITES[e]
+                d = next((d for d in dsets if wanted(d) and d in g), None)
+                if d is not None:
+                    v = g[d][()]
+                    del g[d]
+                    g[d] = rewrite(v, pick)
             elif e == "nlevels":
                 g.attrs["axis0_nlevels"] = pick % 40 - 5
     _run("dlc", DLCFormatError, lambda: read_dlc(p, individual="a" if which % 2 else None))

@@ -10,8 +10,8 @@ part                   manifest key                                arrays
 =====================  ==========================================  ==========================
 video reference        ``video`` (path, checksum, n_frames, fps)   -
 preprocessing          ``pipeline`` (``Pipeline.to_state``)        -
-skeleton               ``skeleton`` (fauna_nb.io.json_format)      -
-camera                 ``camera`` (``Camera.to_dict``)             -
+skeleton               ``skeleton`` (``Skeleton.to_state``)        -
+camera                 ``camera`` (``Camera.to_state``)            -
 contours               ``tracks`` (list of states, in order)       ``tracks/<i>/<name>``
 keypoints              ``keypoints`` (list of states, in order)    ``keypoints/<i>/<name>``
 anchors                ``anchors`` (list of {contour, state})      ``anchors/<i>/<name>``
@@ -24,9 +24,9 @@ residuals              -                                           ``residuals``
 provenance, name       ``provenance``, ``name``                    -
 =====================  ==========================================  ==========================
 
-The skeleton, camera and pipeline are read first (the Project is built from
-them); every other part is an entry of :data:`PARTS`, saved and loaded by one
-loop. Each saved type has ``to_state() -> (meta, arrays)`` and
+The skeleton, camera and pipeline (:data:`BUILD_PARTS`) are read first (the
+Project is built from them); every other part is an entry of :data:`PARTS`, saved
+and loaded by one loop. Each saved type has ``to_state() -> (meta, arrays)`` and
 ``from_state(meta, arrays)``; versions (of the manifest and of every part) are
 checked in one place, :func:`fauna_nb.io.project_file.check_project_versions`.
 To save a new part, give its type that protocol and add it to :data:`PARTS`.
@@ -41,10 +41,12 @@ from typing import NamedTuple
 import numpy as np
 
 from .capture.anchors import Anchors
+from .capture.camera import Camera
 from .capture.keyframes import KeyFrames
 from .capture.pull_settings import PullSettings
 from .contours.keypoints import KeypointTrack
 from .contours.track import ContourTrack
+from .image import Pipeline
 from .io.project_file import PROJECT_SCHEMA_VERSION as SCHEMA_VERSION
 from .io.project_file import (
     ProjectFileError,
@@ -53,6 +55,7 @@ from .io.project_file import (
     save_project_file,
 )
 from .model.motion import Motion
+from .model.skeleton import Skeleton
 
 __all__ = ["PARTS", "load_project", "project_from_state", "project_to_state", "save_project",
            "SCHEMA_VERSION"]
@@ -267,6 +270,13 @@ def _load_view(project, meta, arrays, name):
             shared_view(project).restore(meta, arrays)
 
 
+#: the parts the project is built from: (manifest key and ``Project`` argument, type, what)
+BUILD_PARTS = (
+    ("skeleton", Skeleton, "the skeleton"),
+    ("camera", Camera, "the camera"),
+    ("pipeline", Pipeline, "the preprocessing pipeline"),
+)
+
 #: the parts saved after the project is built, in order (see the module's table)
 PARTS = (
     _named("tracks", ContourTrack, "contour track"),
@@ -282,18 +292,16 @@ PARTS = (
 
 def project_to_state(project) -> tuple[dict, dict]:
     """A project as a JSON-safe manifest and a dict of numpy arrays."""
-    from .io.json_format import skeleton_to_dict
-
     manifest = {
         "project_schema": SCHEMA_VERSION,
         "name": project.name,
         "video": project.video_reference(),
-        "pipeline": project.pipeline.to_state()[0],
-        "skeleton": skeleton_to_dict(project.skeleton),
-        "camera": project.camera.to_dict(),
         "provenance": list(project.provenance),
     }
     arrays: dict[str, np.ndarray] = {}
+    for key, _, _ in BUILD_PARTS:
+        manifest[key], arr = getattr(project, key).to_state()
+        arrays.update(_prefixed(key, arr))
     for part in PARTS:
         meta, arr = part.dump(project)
         if meta is None and part.key == "view":
@@ -368,9 +376,6 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
     ProjectFileError
         The manifest fails its schema check or a part is malformed.
     """
-    from .capture.camera import camera_from_dict
-    from .image import Pipeline
-    from .io.json_format import skeleton_from_dict
     from .io.project_file import file_checksum
 
     path = Path(path)
@@ -396,21 +401,13 @@ def project_from_state(manifest: dict, arrays: dict, *, path, video=None, projec
                 "(checksum mismatch): pass video=... explicitly to use it anyway"
             )
         video = found
-    with _part(name, "the skeleton"):
-        skeleton = skeleton_from_dict(manifest["skeleton"])
-    with _part(name, "the camera"):
-        camera = camera_from_dict(manifest["camera"])
-    with _part(name, "the preprocessing pipeline"):
-        pipeline = Pipeline.from_state(manifest["pipeline"])
+    built = {}
+    for key, cls, what in BUILD_PARTS:
+        with _part(name, what):
+            built[key] = cls.from_state(manifest[key], _unprefixed(key, arrays))
     with _part(name, "the project (pipeline, skeleton, camera and video settings)"):
-        project = project_class(
-            video,
-            skeleton=skeleton,
-            camera=camera,
-            pipeline=pipeline,
-            fps=ref.get("fps"),
-            name=manifest.get("name", "project"),
-        )
+        project = project_class(video, **built, fps=ref.get("fps"),
+                                name=manifest.get("name", "project"))
     if len(project.video) != ref["n_frames"]:
         raise ProjectFileError(
             f"{name}: the video has {len(project.video)} frames, the project expects "

@@ -242,3 +242,35 @@ def test_every_part_round_trips_through_its_state(state):
         assert sorted(aa) == sorted(ab), part.key
         for k in aa:
             np.testing.assert_array_equal(aa[k], ab[k])
+
+
+def test_file_written_by_93e7c77_loads(tmp_path):
+    """A file the previous save code (skeleton and camera by ``to_dict``) wrote loads and
+    saves back the same skeleton and camera through ``to_state``."""
+    import sys
+    from pathlib import Path
+
+    from fauna_nb.capture import Camera, PerspectiveCamera
+    from fauna_nb.model.limits import JointLimits
+
+    data = Path(__file__).parent / "data"
+    sys.path.insert(0, str(data))
+    try:
+        from make_project_93e7c77 import frames
+    finally:
+        sys.path.remove(str(data))
+    path = data / "project_93e7c77.fauna"
+    old, _ = load_project_file(path)
+    q = fauna_nb.Project.load(path, video=frames())
+    assert q.camera == PerspectiveCamera(900.0, 41.5, 29.0, 6.0)
+    assert q.skeleton.n_segments == 83 and q.name == "main-93e7c77"
+    assert isinstance(q.skeleton["LF_elbow"].limits, JointLimits)
+    note = q.skeleton.metadata["note"]
+    assert note[:2] == ("a", 1) and np.isnan(note[2])
+    np.testing.assert_array_equal(q.skeleton.metadata["scales"], [1.0, np.nan, 2.5])
+    assert q.motion.n_frames == 6 and list(q.tracks) == [t["name"] for t in old["tracks"]]
+    q.save(tmp_path / "again.fauna")
+    new, _ = load_project_file(tmp_path / "again.fauna")
+    assert new["skeleton"] == old["skeleton"]  # the same document, now from Skeleton.to_state
+    assert new["camera"] == {**old["camera"], "version": 1}
+    assert Camera.from_state(new["camera"]) == q.camera

@@ -30,6 +30,9 @@ import numpy as np
 
 __all__ = ["Camera", "OrthographicCamera", "PerspectiveCamera", "camera_from_dict"]
 
+#: ``version`` of a camera's saved state (:meth:`Camera.to_state`).
+STATE_VERSION = 1
+
 
 def _points(points, what: str = "points") -> np.ndarray:
     p = np.asarray(points, dtype=float)
@@ -72,7 +75,39 @@ class Camera:
         return np.array([0.0, 0.0, 1.0])
 
     def to_dict(self) -> dict:
+        """``{"kind": ..., <parameters>}``: the JSON-safe part of :meth:`to_state`."""
         raise NotImplementedError  # pragma: no cover
+
+    def to_state(self) -> tuple[dict, dict]:
+        """The camera as a JSON-safe dict and (no) arrays: the save protocol.
+
+        Returns
+        -------
+        meta : dict
+            ``{"kind": "orthographic" | "perspective", "version": 1, <parameters>}``
+            (pixels, pixels per metre, metres).
+        arrays : dict
+            Empty.
+        """
+        return {**self.to_dict(), "version": STATE_VERSION}, {}
+
+    @classmethod
+    def from_state(cls, meta, arrays=None) -> Camera:
+        """Inverse of :meth:`to_state` (also reads :meth:`to_dict` output).
+
+        The version is checked by whoever read the file. ``Camera.from_state``
+        builds the recorded kind; a subclass's only its own kind.
+
+        Raises
+        ------
+        ValueError
+            Not a camera state, an unknown kind, a parameter missing or not a
+            number, or (called on a subclass) a camera of another kind.
+        """
+        camera = camera_from_dict(meta)
+        if not isinstance(camera, cls):
+            raise ValueError(f"expected a camera of kind {cls.kind!r}, got {camera.kind!r}")
+        return camera
 
 
 @dataclass(frozen=True)
@@ -208,9 +243,18 @@ class PerspectiveCamera(Camera):
 
 
 def camera_from_dict(d: dict) -> Camera:
-    """Inverse of ``Camera.to_dict``."""
+    """Inverse of :meth:`Camera.to_dict` and of :meth:`Camera.to_state` (a ``version`` is skipped).
+
+    Raises
+    ------
+    ValueError
+        Not a dict, an unknown kind, or parameters missing, unknown or not numbers.
+    """
     kinds = {"orthographic": OrthographicCamera, "perspective": PerspectiveCamera}
     if not isinstance(d, dict) or d.get("kind") not in kinds:
         raise ValueError(f"expected a camera dict with kind in {sorted(kinds)}, got {d!r}")
-    params = {k: float(v) for k, v in d.items() if k != "kind"}
-    return kinds[d["kind"]](**params)
+    try:
+        params = {k: float(v) for k, v in d.items() if k not in ("kind", "version")}
+        return kinds[d["kind"]](**params)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"bad {d['kind']} camera parameters {d!r}: {exc}") from None

@@ -43,17 +43,16 @@ moved over the target with :func:`os.replace`.
 
 from __future__ import annotations
 
-import importlib
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from fauna_nb.model import _jsonsafe as js
 from fauna_nb.model.motion import Motion
-from fauna_nb.model.skeleton import BoneVolume, Segment, Skeleton
+from fauna_nb.model.skeleton import STATE_FORMAT, Skeleton
 from fauna_nb.model.validation import check_motion, check_skeleton
 
 from ._tempfiles import locked_temp, remove_stale_temps
@@ -71,10 +70,9 @@ __all__ = [
     "skeleton_to_dict",
 ]
 
-SKELETON_FORMAT = "fauna_nb.skeleton"
+SKELETON_FORMAT = STATE_FORMAT
 MOTION_FORMAT = "fauna_nb.motion"
 VERSION = 1
-_TAGS = ("__tuple__", "__ndarray__", "__float__")
 
 
 # ---------------------------------------------------------------------------- files
@@ -185,189 +183,14 @@ def _check_header(d, fmt: str) -> None:
         )
 
 
-def _require(d: Mapping, key: str, what: str):
-    if key not in d:
-        raise ValueError(f"{what}: missing key {key!r}")
-    return d[key]
-
-
-# ---------------------------------------------------------------------------- values
-def _float_tag(v: float):
-    if math.isfinite(v):
-        return v
-    return {"__float__": "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")}
-
-
-def _array_to_list(a: np.ndarray, what: str):
-    if a.dtype.kind == "f":
-        if np.any(np.isinf(a)):
-            raise ValueError(f"{what} contains infinite values; JSON cannot store them")
-        obj = a.astype(np.float64).astype(object)
-        obj[np.isnan(a)] = None
-        return obj.tolist()
-    return a.tolist()
-
-
-def _encode(value, where: str):
-    """Metadata value -> JSON-compatible value (tagged where needed)."""
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, (int, np.integer)) and not isinstance(value, np.bool_):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, (float, np.floating)):
-        return _float_tag(float(value))
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind not in "biuf":
-            raise TypeError(
-                f"{where}: only numeric or boolean arrays can be saved, got {value.dtype}"
-            )
-        return {
-            "__ndarray__": _array_to_list(value, where),
-            "dtype": value.dtype.str,
-            "shape": list(value.shape),
-        }
-    if isinstance(value, tuple):
-        return {"__tuple__": [_encode(v, f"{where}[{k}]") for k, v in enumerate(value)]}
-    if isinstance(value, list):
-        return [_encode(v, f"{where}[{k}]") for k, v in enumerate(value)]
-    if isinstance(value, Mapping):
-        out = {}
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise TypeError(f"{where}: dict keys must be strings, got {k!r}")
-            if k in _TAGS:
-                raise ValueError(f"{where}: the key {k!r} is reserved by the JSON format")
-            out[k] = _encode(v, f"{where}[{k!r}]")
-        return out
-    raise TypeError(f"{where}: cannot save a {type(value).__name__} to JSON")
-
-
-def _decode(value):
-    if isinstance(value, list):
-        return [_decode(v) for v in value]
-    if isinstance(value, dict):
-        if "__tuple__" in value:
-            return tuple(_decode(v) for v in value["__tuple__"])
-        if "__float__" in value:
-            return float(value["__float__"])
-        if "__ndarray__" in value:
-            dtype = np.dtype(value["dtype"])
-            data = value["__ndarray__"]
-            if dtype.kind == "f":
-                a = np.array(data, dtype=object)
-                a = np.where(a == None, np.nan, a).astype(dtype)  # noqa: E711
-            else:
-                a = np.array(data, dtype=dtype)
-            return a.reshape(value["shape"])
-        return {k: _decode(v) for k, v in value.items()}
-    return value
-
-
-def _float_array(value, shape: tuple, what: str) -> np.ndarray:
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be numbers (nested lists), got {value!r:.80}") from None
-    if a.shape != shape:
-        raise ValueError(f"{what} must have shape {shape}, got {a.shape}")
-    return a
-
-
-def _scalar(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {value!r}")
-    return float(value)
-
-
-def _string(value, what: str) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{what} must be a string, got {value!r}")
-    return value
-
-
 # ---------------------------------------------------------------------------- skeleton
-def _limits_to_dict(limits, seg_name: str):
-    if limits is None:
-        return None
-    to_dict = getattr(limits, "to_dict", None)
-    if not callable(to_dict):
-        raise TypeError(
-            f"segment {seg_name!r}: limits of type {type(limits).__name__} have no to_dict(); "
-            "they cannot be saved to JSON"
-        )
-    cls = type(limits)
-    return {
-        "class": f"{cls.__module__}.{cls.__qualname__}",
-        "data": _encode(to_dict(), f"segment {seg_name!r} limits"),
-    }
-
-
-def _limits_from_dict(d, seg_name: str, limit_classes):
-    if d is None:
-        return None
-    if not isinstance(d, Mapping) or "class" not in d or "data" not in d:
-        raise ValueError(
-            f"segment {seg_name!r}: limits must be null or {{'class', 'data'}}, got {d!r}"
-        )
-    qual = d["class"]
-    cls = None
-    if limit_classes and qual in limit_classes:
-        cls = limit_classes[qual]
-    elif limit_classes and qual.rsplit(".", 1)[-1] in limit_classes:
-        cls = limit_classes[qual.rsplit(".", 1)[-1]]
-    else:
-        module, _, name = qual.rpartition(".")
-        if not (module == "fauna_nb" or module.startswith("fauna_nb.")):
-            raise ValueError(
-                f"segment {seg_name!r}: limits class {qual!r} is not part of fauna_nb; pass it in "
-                "limit_classes to load it"
-            )
-        try:
-            cls = getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError):
-            raise ValueError(f"segment {seg_name!r}: limits class {qual!r} not found") from None
-    from_dict = getattr(cls, "from_dict", None)
-    if not callable(from_dict):
-        raise ValueError(f"segment {seg_name!r}: limits class {qual!r} has no from_dict()")
-    return from_dict(_decode(d["data"]))
-
-
 def skeleton_to_dict(skeleton: Skeleton) -> dict:
-    """A JSON-compatible dict of a skeleton (layout in the module docstring)."""
+    """A JSON-compatible dict of a skeleton (layout in the module docstring).
+
+    The same as ``skeleton.to_state()[0]`` (:meth:`Skeleton.to_state`), after the check.
+    """
     check_skeleton(skeleton)
-    segments = []
-    for s in skeleton.segments:
-        v = s.volume
-        segments.append(
-            {
-                "name": s.name,
-                "parent": s.parent,
-                "rest_translation": list(s.rest_translation),
-                "rest_rotation": list(s.rest_rotation),
-                "length": s.length,
-                "group": s.group,
-                "volume": None
-                if v is None
-                else {
-                    "shape": v.shape,
-                    "radius_x": float(v.radius_x),
-                    "radius_y": float(v.radius_y),
-                    "start": float(v.start),
-                    "end": float(v.end),
-                },
-                "limits": _limits_to_dict(s.limits, s.name),
-            }
-        )
-    return {
-        "format": SKELETON_FORMAT,
-        "version": VERSION,
-        "name": skeleton.name,
-        "euler_sequence": skeleton.euler_sequence,
-        "metadata": _encode(skeleton.metadata, "skeleton metadata"),
-        "segments": segments,
-    }
+    return skeleton.to_state()[0]
 
 
 def skeleton_from_dict(d: Mapping, *, limit_classes: Mapping[str, type] | None = None) -> Skeleton:
@@ -388,54 +211,7 @@ def skeleton_from_dict(d: Mapping, *, limit_classes: Mapping[str, type] | None =
         skeleton (the model's own validation).
     """
     _check_header(d, SKELETON_FORMAT)
-    raw = _require(d, "segments", "skeleton")
-    if not isinstance(raw, list) or not raw:
-        raise ValueError("skeleton: 'segments' must be a non-empty list")
-    segments = []
-    for k, sd in enumerate(raw):
-        what = f"skeleton segment {k}"
-        if not isinstance(sd, Mapping):
-            raise ValueError(f"{what}: expected an object, got {type(sd).__name__}")
-        name = _require(sd, "name", what)
-        what = f"skeleton segment {k} ({name!r})"
-        vol = sd.get("volume")
-        if vol is not None:
-            if not isinstance(vol, Mapping):
-                raise ValueError(f"{what}: volume must be null or an object")
-            try:
-                vol = BoneVolume(**vol)
-            except TypeError as exc:
-                raise ValueError(f"{what}: bad volume {vol!r} ({exc})") from None
-        segments.append(
-            Segment(
-                name=name,
-                parent=_require(sd, "parent", what),
-                rest_translation=tuple(
-                    _float_array(
-                        _require(sd, "rest_translation", what), (3,), f"{what} rest_translation"
-                    )
-                ),
-                rest_rotation=tuple(
-                    _float_array(_require(sd, "rest_rotation", what), (3,), f"{what} rest_rotation")
-                ),
-                length=_scalar(_require(sd, "length", what), f"{what} length"),
-                group=_string(sd.get("group", ""), f"{what} group"),
-                volume=vol,
-                limits=_limits_from_dict(sd.get("limits"), name, limit_classes),
-            )
-        )
-    metadata = _decode(d.get("metadata", {}))
-    if not isinstance(metadata, dict):
-        raise ValueError(f"skeleton: metadata must be an object, got {type(metadata).__name__}")
-    name = d.get("name", "skeleton")
-    if not isinstance(name, str):
-        raise ValueError(f"skeleton: name must be a string, got {name!r:.60}")
-    return Skeleton(
-        tuple(segments),
-        name=name,
-        euler_sequence=str(_require(d, "euler_sequence", "skeleton")),
-        metadata=metadata,
-    )
+    return Skeleton.from_state(d, limit_classes=limit_classes)
 
 
 # ---------------------------------------------------------------------------- motion
@@ -462,8 +238,8 @@ def motion_to_dict(motion: Motion, skeleton: Skeleton | None = None) -> dict:
         "n_frames": motion.n_frames,
         "n_segments": motion.n_segments,
         "segment_names": names,
-        "rotations": _array_to_list(motion.rotations, "motion rotations"),
-        "root_translation": _array_to_list(motion.root_translation, "motion root_translation"),
+        "rotations": js.array_to_list(motion.rotations, "motion rotations"),
+        "root_translation": js.array_to_list(motion.root_translation, "motion root_translation"),
     }
 
 
@@ -477,16 +253,17 @@ def motion_from_dict(d: Mapping, skeleton: Skeleton | None = None) -> Motion:
         Checked against the recorded segment count (and names, if recorded).
     """
     _check_header(d, MOTION_FORMAT)
-    nf = _require(d, "n_frames", "motion")
-    ns = _require(d, "n_segments", "motion")
+    nf = js.require(d, "n_frames", "motion")
+    ns = js.require(d, "n_segments", "motion")
     if not (isinstance(nf, int) and isinstance(ns, int) and nf >= 0 and ns >= 0):
         raise ValueError(
             f"motion: n_frames and n_segments must be integers >= 0, got {nf!r}, {ns!r}"
         )
-    rot_raw = _require(d, "rotations", "motion")
-    rot = _float_array(rot_raw, (nf, ns, 3), "motion rotations") if nf else np.zeros((0, ns, 3))
-    trans_raw = _require(d, "root_translation", "motion")
-    trans = _float_array(trans_raw, (nf, 3), "motion root_translation") if nf else np.zeros((0, 3))
+    rot_raw = js.require(d, "rotations", "motion")
+    rot = js.float_array(rot_raw, (nf, ns, 3), "motion rotations") if nf else np.zeros((0, ns, 3))
+    trans_raw = js.require(d, "root_translation", "motion")
+    trans = (js.float_array(trans_raw, (nf, 3), "motion root_translation") if nf
+             else np.zeros((0, 3)))
     names = d.get("segment_names")
     if skeleton is not None:
         if skeleton.n_segments != ns:
@@ -495,7 +272,7 @@ def motion_from_dict(d: Mapping, skeleton: Skeleton | None = None) -> Motion:
             )
         if names is not None and list(names) != skeleton.names:
             raise ValueError(f"motion segment names do not match skeleton {skeleton.name!r}")
-    return Motion(rot, trans, float(_require(d, "fps", "motion")))
+    return Motion(rot, trans, float(js.require(d, "fps", "motion")))
 
 
 # ---------------------------------------------------------------------------- paths

@@ -81,6 +81,7 @@ PROJECT_SCHEMA_VERSION = 1
 #: (a part's state dict carries ``"version"``; older files without one are version 1)
 STATE_VERSIONS = {
     "skeleton": 1,
+    "camera": 1,
     "pipeline": 1,
     "tracks": 1,
     "keypoints": 1,

@@ -14,17 +14,22 @@ vectorised kinematics in :mod:`fauna_nb.model.kinematics`.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
+from . import _jsonsafe as js
 from .rotations import DEFAULT_SEQUENCE, matrix_from_euler, validate_sequence
 
 __all__ = ["BoneVolume", "Segment", "Skeleton"]
 
 _VOLUME_SHAPES = ("ellipsoid", "capsule")
+#: ``format`` and ``version`` of a skeleton's saved state (the JSON layout of
+#: :mod:`fauna_nb.io.json_format`).
+STATE_FORMAT = "fauna_nb.skeleton"
+STATE_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -344,3 +349,126 @@ class Skeleton:
         segs = list(self.segments)
         segs[i] = dataclasses.replace(segs[i], **changes)
         return self.replace_segments(segs)
+
+    # ------------------------------------------------------------------ saving
+    def to_state(self) -> tuple[dict, dict]:
+        """The skeleton as a JSON-safe dict and (no) arrays: the save protocol.
+
+        Returns
+        -------
+        meta : dict
+            ``{"format": "fauna_nb.skeleton", "version": 1, "name", "euler_sequence",
+            "metadata", "segments": [...]}`` (layout in :mod:`fauna_nb.io.json_format`;
+            metadata tagged, joint limits by class).
+        arrays : dict
+            Empty: every number is in ``meta``, exactly (float ``repr``).
+
+        Raises
+        ------
+        TypeError
+            Metadata or joint limits that cannot be saved.
+        """
+        segments = []
+        for s in self.segments:
+            v = s.volume
+            volume = None if v is None else {
+                "shape": v.shape,
+                "radius_x": float(v.radius_x),
+                "radius_y": float(v.radius_y),
+                "start": float(v.start),
+                "end": float(v.end),
+            }
+            segments.append({
+                "name": s.name,
+                "parent": s.parent,
+                "rest_translation": list(s.rest_translation),
+                "rest_rotation": list(s.rest_rotation),
+                "length": s.length,
+                "group": s.group,
+                "volume": volume,
+                "limits": js.limits_to_dict(s.limits, s.name),
+            })
+        meta = {
+            "format": STATE_FORMAT,
+            "version": STATE_VERSION,
+            "name": self.name,
+            "euler_sequence": self.euler_sequence,
+            "metadata": js.encode(self.metadata, "skeleton metadata"),
+            "segments": segments,
+        }
+        return meta, {}
+
+    @classmethod
+    def from_state(cls, meta, arrays=None, *, limit_classes=None) -> Skeleton:
+        """Inverse of :meth:`to_state` (its version is checked by whoever read the file).
+
+        Parameters
+        ----------
+        meta : dict
+            From :meth:`to_state` (or a ``fauna_nb.skeleton`` JSON document).
+        arrays : dict, optional
+            Unused (a skeleton keeps no arrays); taken for the protocol.
+        limit_classes : mapping, optional
+            Extra joint-limit classes by qualified or plain class name (for
+            limits defined outside fauna_nb).
+
+        Raises
+        ------
+        TypeError
+            ``meta`` is not a dict.
+        ValueError
+            Another format, missing keys, wrong shapes, or an invalid skeleton
+            (the model's own validation).
+        """
+        if not isinstance(meta, Mapping):
+            raise TypeError(f"expected a dict for {STATE_FORMAT!r}, got {type(meta).__name__}")
+        if meta.get("format") != STATE_FORMAT:
+            raise ValueError(f"expected format {STATE_FORMAT!r}, got {meta.get('format')!r}")
+        raw = js.require(meta, "segments", "skeleton")
+        if not isinstance(raw, list) or not raw:
+            raise ValueError("skeleton: 'segments' must be a non-empty list")
+        segments = [_segment_from_state(k, sd, limit_classes) for k, sd in enumerate(raw)]
+        metadata = js.decode(meta.get("metadata", {}))
+        if not isinstance(metadata, dict):
+            raise ValueError(
+                f"skeleton: metadata must be an object, got {type(metadata).__name__}")
+        name = meta.get("name", "skeleton")
+        if not isinstance(name, str):
+            raise ValueError(f"skeleton: name must be a string, got {name!r:.60}")
+        return cls(
+            tuple(segments),
+            name=name,
+            euler_sequence=str(js.require(meta, "euler_sequence", "skeleton")),
+            metadata=metadata,
+        )
+
+
+def _segment_from_state(k: int, sd, limit_classes) -> Segment:
+    """Segment ``k`` of a skeleton's saved state."""
+    what = f"skeleton segment {k}"
+    if not isinstance(sd, Mapping):
+        raise ValueError(f"{what}: expected an object, got {type(sd).__name__}")
+    name = js.require(sd, "name", what)
+    what = f"skeleton segment {k} ({name!r})"
+    vol = sd.get("volume")
+    if vol is not None:
+        if not isinstance(vol, Mapping):
+            raise ValueError(f"{what}: volume must be null or an object")
+        try:
+            vol = BoneVolume(**vol)
+        except TypeError as exc:
+            raise ValueError(f"{what}: bad volume {vol!r} ({exc})") from None
+
+    def vector(key):
+        return tuple(js.float_array(js.require(sd, key, what), (3,), f"{what} {key}"))
+
+    return Segment(
+        name=name,
+        parent=js.require(sd, "parent", what),
+        rest_translation=vector("rest_translation"),
+        rest_rotation=vector("rest_rotation"),
+        length=js.scalar(js.require(sd, "length", what), f"{what} length"),
+        group=js.string(sd.get("group", ""), f"{what} group"),
+        volume=vol,
+        limits=js.limits_from_dict(sd.get("limits"), name, limit_classes),
+    )

@@ -9,7 +9,6 @@ BVH importer and three.js's BVHLoader read them.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -244,13 +243,8 @@ def cmu():
     return read_bvh(cmu_walk_path())
 
 
-def test_cmu_reads_fast():
-    elapsed = np.inf
-    for _ in range(3):  # best of three: the first read warms the file cache
-        t0 = time.perf_counter()
-        sk, mo = read_bvh(cmu_walk_path())
-        elapsed = min(elapsed, time.perf_counter() - t0)
-    assert elapsed < 1.0, f"reading the CMU walk took {elapsed:.2f} s"
+def test_cmu_reads():  # its speed: benchmarks/bench_bvh.py (no timing in unit tests)
+    sk, mo = read_bvh(cmu_walk_path())
     assert mo.n_frames == 2752
     assert sum(1 for s in sk.names if not s.endswith("_end")) == 31
     assert sk.n_segments == 38

@@ -109,3 +109,26 @@ def test_bone_volume_scaled_keeps_the_span_and_deprecates_along():
     assert (w.radius_x, w.radius_y, w.start, w.end) == (0.2, 0.4, 0.1, 0.9)
     with pytest.warns(DeprecationWarning, match="along"):
         assert v.scaled(2.0, 3.0) == w
+
+
+def test_state_round_trip_and_errors():
+    import json
+
+    from fauna_nb.model.limits import default_horse_limits, with_limits
+    from fauna_nb.model.presets import horse
+
+    sk = with_limits(horse(), default_horse_limits(), strict=False)
+    meta, arrays = sk.to_state()
+    assert arrays == {} and meta["format"] == "fauna_nb.skeleton" and meta["version"] == 1
+    back = Skeleton.from_state(json.loads(json.dumps(meta, allow_nan=False)))
+    assert back == sk and back.names == sk.names
+    assert back["LF_elbow"].limits == sk["LF_elbow"].limits
+    assert back.to_state()[0] == meta
+    with pytest.raises(ValueError, match="expected format 'fauna_nb.skeleton'"):
+        Skeleton.from_state({**meta, "format": "fauna_nb.motion"})
+    with pytest.raises(TypeError, match="expected a dict"):
+        Skeleton.from_state([meta])
+    bad = json.loads(json.dumps(meta))
+    bad["segments"][1]["rest_translation"] = [0.0, 1.0]
+    with pytest.raises(ValueError, match=r"segment 1 .*rest_translation must have shape \(3,\)"):
+        Skeleton.from_state(bad)

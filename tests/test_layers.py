@@ -127,3 +127,42 @@ def test_the_checker_sees_violations(tmp_path):
             names.add(node.module)
     assert "fauna_nb.widgets" in names and "io" in names
     assert _part("fauna_nb.widgets.studio") == "widgets"
+
+
+#: package -> submodule names its ``__init__`` rebinds to a function, to be renamed after
+#: this round (plan in docs/architecture.md, "Names"); nothing may join this list
+SHADOWED = {
+    "capture": {"pull"},
+    "contours": {"relax", "track"},
+    "motion": {"compare"},
+    "model/presets": {"horse", "human"},
+}
+
+
+def _shadowing(package: Path) -> set[str]:
+    """Submodule names that ``package/__init__.py`` binds to something imported from a module."""
+    subs = {p.stem for p in package.glob("*.py")} | {p.name for p in package.iterdir()
+                                                      if (p / "__init__.py").exists()}
+    out = set()
+    for node in ast.walk(ast.parse((package / "__init__.py").read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module is not None:
+            out |= {a.asname or a.name for a in node.names} & subs
+    return out
+
+
+def test_no_function_shadows_its_module():
+    found = {}
+    for init in sorted(PACKAGE.rglob("__init__.py")):
+        names = _shadowing(init.parent)
+        if names:
+            found[init.parent.relative_to(PACKAGE).as_posix() or "."] = names
+    assert found == SHADOWED, "a package's attribute hides a submodule of the same name"
+
+
+def test_the_shadowing_check_sees_it(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "track.py").write_text("def track():\n    pass\n")
+    (pkg / "tools.py").write_text("")
+    (pkg / "__init__.py").write_text("from . import tools\nfrom .track import track\n")
+    assert _shadowing(pkg) == {"track"}

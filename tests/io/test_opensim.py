@@ -6,18 +6,13 @@ import numpy as np
 import pytest
 
 from fauna_nb.io.opensim import write_mot, write_trc
-from fauna_nb.model import Motion, Segment, Skeleton
 from fauna_nb.motion import motion_to_dataframe
 
 
 @pytest.fixture
-def table():
+def table(two_segment_motion):
     """Two segments and one landmark, 25 frames at 50 fps, random angles."""
-    sk = Skeleton([Segment("hip", None, length=0.5),
-                   Segment("knee", "hip", rest_translation=(0, 0, 0.5), length=0.4)],
-                  metadata={"landmarks": {"toe": ["knee", [0, 0, 0.4]]}})
-    rng = np.random.default_rng(4)
-    m = Motion(rng.normal(0, 0.3, (25, 2, 3)), rng.normal(0, 1, (25, 3)), 50)
+    sk, m, _ = two_segment_motion(("hip", "knee"), (0.5, 0.4), "toe", 25, 50, seed=4)
     return motion_to_dataframe(sk, m, positions="all")
 
 

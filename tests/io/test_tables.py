@@ -11,18 +11,13 @@ import pyarrow.parquet as pq
 import pytest
 
 from fauna_nb.io.tables import read_table, write_table
-from fauna_nb.model import Motion, Segment, Skeleton
 from fauna_nb.motion import butterworth, motion_to_dataframe
 
 
 @pytest.fixture
-def table():
+def table(two_segment_motion):
     """Two-segment skeleton, 30 random frames at 60 fps, a residual, flags, one NaN, filtered."""
-    sk = Skeleton([Segment("a", None, length=0.5),
-                   Segment("b", "a", rest_translation=(0, 0, 0.5), length=0.3)],
-                  metadata={"landmarks": {"tip": ["b", [0, 0, 0.3]]}})
-    rng = np.random.default_rng(2)
-    m = Motion(rng.normal(0, 0.3, (30, 2, 3)), rng.normal(0, 1, (30, 3)), 60)
+    sk, m, rng = two_segment_motion(("a", "b"), (0.5, 0.3), "tip", 30, 60, seed=2)
     df = motion_to_dataframe(sk, m, residuals=rng.uniform(0, 2, 30),
                              flags={"key_frame": np.arange(30) % 7 == 0}, positions="all")
     df = butterworth(df, 10.0)

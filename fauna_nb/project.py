@@ -32,7 +32,7 @@ import numpy as np
 
 from .capture.camera import Camera, OrthographicCamera
 from .contours import ContourTrack
-from .contours.track import FrameStatus
+from .contours.contour_track import FrameStatus
 from .io.project_file import file_checksum
 from .model.kinematics import forward_kinematics, rest_world
 from .model.motion import Motion, Pose

@@ -44,8 +44,8 @@ from .capture.anchors import Anchors
 from .capture.camera import Camera
 from .capture.keyframes import KeyFrames
 from .capture.pull_settings import PullSettings
+from .contours.contour_track import ContourTrack
 from .contours.keypoints import KeypointTrack
-from .contours.track import ContourTrack
 from .image import Pipeline
 from .io.project_file import PROJECT_SCHEMA_VERSION as SCHEMA_VERSION
 from .io.project_file import (

@@ -9,7 +9,12 @@ free of cycles.
 from __future__ import annotations
 
 import ast
+import importlib
+import subprocess
+import sys
 from pathlib import Path
+
+import pytest
 
 import fauna_nb
 
@@ -133,9 +138,6 @@ def test_the_checker_sees_violations(tmp_path):
 #: this round (plan in docs/architecture.md, "Names"); nothing may join this list
 SHADOWED = {
     "capture": {"pull"},
-    "contours": {"relax", "track"},
-    "motion": {"compare"},
-    "model/presets": {"horse", "human"},
 }
 
 
@@ -166,3 +168,18 @@ def test_the_shadowing_check_sees_it(tmp_path):
     (pkg / "tools.py").write_text("")
     (pkg / "__init__.py").write_text("from . import tools\nfrom .track import track\n")
     assert _shadowing(pkg) == {"track"}
+
+
+@pytest.mark.parametrize("old, new", [
+    ("fauna_nb.contours.track", "fauna_nb.contours.contour_track"),
+    ("fauna_nb.contours.relax", "fauna_nb.contours.relaxation"),
+    ("fauna_nb.motion.compare", "fauna_nb.motion.comparison"),
+    ("fauna_nb.model.presets.horse", "fauna_nb.model.presets._horse"),
+    ("fauna_nb.model.presets.human", "fauna_nb.model.presets._human"),
+])
+def test_renamed_modules_keep_their_old_import_paths(old, new):
+    assert importlib.import_module(old) is importlib.import_module(new)
+    # also in a fresh interpreter that imports the old path first
+    code = (f"import sys, {old}, {new}; "
+            f"assert sys.modules[{old!r}] is sys.modules[{new!r}]")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fauna_nb
-from fauna_nb.contours.track import FrameStatus
+from fauna_nb.contours.contour_track import FrameStatus
 from fauna_nb.model import Pose
 from fauna_nb.view import Layer, Mode, ViewState, shared_view
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fauna_nb
-from fauna_nb.contours.track import FrameStatus
+from fauna_nb.contours.contour_track import FrameStatus
 from fauna_nb.io.project_file import ProjectFileError, load_project_file, save_project_file
 from fauna_nb.model import Motion, Pose, Segment, Skeleton
 from fauna_nb.project_io import project_from_state, project_to_state

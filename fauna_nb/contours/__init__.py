@@ -1,9 +1,19 @@
 """Active contours: data, edits, propagation, forces, relaxation and tracking.
 
-See ``docs/contours.md`` for the conventions and a worked example.
+See ``docs/contours.md`` for the conventions and a worked example. The
+function :func:`track` (from :mod:`.tracker`) is not shadowed by a module:
+``ContourTrack`` lives in :mod:`.contour_track` and the relaxation in
+:mod:`.relaxation`; the module paths from before the rename
+(``fauna_nb.contours.track``, ``fauna_nb.contours.relax``) still import, as
+aliases.
 """
 
+import sys as _sys
+
+from . import contour_track as _contour_track
+from . import relaxation as _relaxation
 from .contour import Contour
+from .contour_track import ContourTrack, FrameStatus
 from .forces import (
     ForceField,
     Forces,
@@ -36,10 +46,13 @@ from .quality import (
     needs_attention,
     next_attention_frame,
 )
-from .relax import RelaxResult, relax, relax_many
+from .relaxation import RelaxResult, relax, relax_many
 from .silhouette import SilhouetteEdges, foreground_mask
-from .track import ContourTrack, FrameStatus
 from .tracker import Tracker, TrackResult, track
+
+# imports written before the rename (``from fauna_nb.contours.track import ContourTrack``)
+_sys.modules.setdefault(__name__ + ".track", _contour_track)
+_sys.modules.setdefault(__name__ + ".relax", _relaxation)
 
 __all__ = [
     "BetweenKeysResult",

@@ -278,7 +278,7 @@ def prepare_field(edge, *, hue=None, sigma: float = 1.5, roi=None, rois=None) ->
         forces vanish outside. Default: the whole image.
     rois : sequence of tuple of int, optional
         Several regions instead of ``roi``: one patch each (used by the tracker,
-        one per contour; :func:`~fauna_nb.contours.relax.relax_many` then pairs
+        one per contour; :func:`~fauna_nb.contours.relax_many` then pairs
         contour ``j`` with patch ``j``).
 
     Returns

@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .contour_track import ContourTrack, FrameStatus
 from .keypoints import KeypointTrack, track_keypoints
 from .quality import contour_confidence
-from .track import ContourTrack, FrameStatus
 
 __all__ = ["KEYPOINT_TRUST", "BetweenKeysResult", "FrameSubset", "blend_estimates", "blend_trusted",
            "key_spans", "track_between_keys", "trusted_prefix"]

@@ -37,8 +37,7 @@ import numpy as np
 import pandas as pd
 
 from .contour import _as_xy
-from .propagate import to_grey_uint8
-from .track import (
+from .contour_track import (
     FrameStatus,
     _check_color,
     _check_max_undo,
@@ -49,6 +48,7 @@ from .track import (
     _FrameTrack,
     _track_list,
 )
+from .propagate import to_grey_uint8
 
 __all__ = ["KEYPOINT_FLOW", "KeypointResult", "KeypointTrack", "track_keypoints"]
 

@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from .track import FrameStatus
+from .contour_track import FrameStatus
 
 __all__ = ["HORSE10_ANCHORS", "HORSE10_LEGS", "LEG_REFINE", "carry_contour", "chain_viterbi",
            "refine_chains", "signed_distance", "snap_to_outline"]

@@ -19,7 +19,7 @@ from scipy.interpolate import make_interp_spline
 
 from ._kernels import _carry_points, _grey_max, _lk_points
 from .contour import as_points
-from .track import ContourTrack, FrameStatus
+from .contour_track import ContourTrack, FrameStatus
 
 __all__ = [
     "FAST_FLOW",

@@ -32,7 +32,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from .track import FrameStatus
+from .contour_track import FrameStatus
 
 __all__ = ["FrameQuality", "TrackingQualityWarning", "attention_summary",
            "contour_confidence", "needs_attention", "next_attention_frame", "warn_attention"]

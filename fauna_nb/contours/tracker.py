@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from ._kernels import _any_self_crossing, _bilinear_mean
+from .contour_track import ContourTrack, FrameStatus, _track_list
 from .forces import Forces, prepare_field, rest_shape, sample_hue
 from .propagate import (
     TRACKER_FLOW,
@@ -43,8 +44,7 @@ from .propagate import (
     to_grey_uint8,
 )
 from .quality import contour_confidence
-from .relax import _check_pos, relax_many
-from .track import ContourTrack, FrameStatus, _track_list
+from .relaxation import _check_pos, relax_many
 
 __all__ = ["TrackResult", "Tracker", "track"]
 
@@ -151,7 +151,7 @@ class Tracker:
     sigma : float
         Smoothing of the edge image before its gradient, pixels.
     max_iter, tol, step, max_step
-        Relaxation settings (see :func:`~fauna_nb.contours.relax.relax_many`).
+        Relaxation settings (see :func:`~fauna_nb.contours.relax_many`).
     roi_margin : int
         The force field is computed on the bounding box of the predicted
         contours grown by this many pixels; image forces vanish beyond it.

@@ -960,7 +960,7 @@ def rebase_motion(motion: Motion, source: Skeleton, target: Skeleton) -> Motion:
     segment's world rest orientation; this function computes
     ``Q_target = A_t^T A_s Q_source A_s^T A_t`` segment by segment, so that
     the BVH rotation ``R`` is unchanged. Use it to drive
-    :func:`fauna_nb.model.presets.human.human` with a file whose offsets (and
+    :func:`fauna_nb.model.presets.human` with a file whose offsets (and
     hence alignment frames) differ from the bundled CMU subject.
 
     Parameters

@@ -65,7 +65,7 @@ def _one_source(obj, skeleton, points: str):
     if isinstance(obj, Motion):
         if skeleton is None:
             raise ValueError("a Motion needs its skeleton: to_movement(motion, skeleton=...)")
-        from fauna_nb.motion.compare import point_series
+        from fauna_nb.motion.comparison import point_series
 
         if points not in ("joints", "landmarks", "all"):
             raise ValueError(f"points must be 'joints', 'landmarks' or 'all', got {points!r}")
@@ -291,7 +291,7 @@ def points_from_movement(ds, *, individual: str | None = None):
     -------
     fauna_nb.motion.PointSeries
     """
-    from fauna_nb.motion.compare import PointSeries
+    from fauna_nb.motion.comparison import PointSeries
 
     _check_dataset(ds, 3)
     ind = _pick(ds, individual)

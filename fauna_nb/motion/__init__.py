@@ -7,8 +7,10 @@ matplotlib only when first used).
 from __future__ import annotations
 
 import importlib
+import sys as _sys
 
-from .compare import (
+from . import comparison as _comparison
+from .comparison import (
     CompareResult,
     PointSeries,
     bland_altman,
@@ -96,6 +98,10 @@ __all__ = [
     "winter_cutoff_correction",
     *_PLOTS,
 ]
+
+
+# imports written before the rename (``from fauna_nb.motion.compare import point_series``)
+_sys.modules.setdefault(__name__ + ".compare", _comparison)
 
 
 def __getattr__(name: str):

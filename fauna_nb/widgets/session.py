@@ -107,7 +107,7 @@ def key_span(project, frame: int, name: str | None = None) -> tuple[int, int]:
     a key frame before (after) ``frame``, the span starts at ``frame`` (ends at
     the last frame).
     """
-    from ..contours.track import FrameStatus
+    from ..contours.contour_track import FrameStatus
 
     keys = set(project.keyframe_frames())
     tracks = [project.tracks[name]] if name in project.tracks else list(project.tracks.values())
@@ -163,7 +163,7 @@ def attention_frames(project) -> np.ndarray:
     frames, or a boolean mask) and the frames where a contour that exists in
     other frames is absent, between its first and last frame.
     """
-    from ..contours.track import FrameStatus
+    from ..contours.contour_track import FrameStatus
 
     need = np.zeros(project.n_frames, bool)
     fn = getattr(project, "needs_attention", None)
@@ -329,7 +329,7 @@ class StudioSession:
 
     def keyframes(self) -> list[int]:
         """Model key frames and frames drawn or edited by the user, ascending."""
-        from ..contours.track import FrameStatus
+        from ..contours.contour_track import FrameStatus
 
         keys = set(self.project.keyframe_frames())
         for t in self.project.tracks.values():

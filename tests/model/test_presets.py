@@ -13,7 +13,7 @@ import fauna_nb
 from fauna_nb.model import BoneVolume, Pose, forward_kinematics, segment_endpoints
 from fauna_nb.model.geometry import landmark_positions, withers_height
 from fauna_nb.model.presets import horse
-from fauna_nb.model.presets.horse import FORELEG_JOINTS, HINDLEG_JOINTS
+from fauna_nb.model.presets._horse import FORELEG_JOINTS, HINDLEG_JOINTS
 
 LEGS = ("LF", "RF", "LH", "RH")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import fauna_nb
-from fauna_nb.contours.track import FrameStatus
+from fauna_nb.contours.contour_track import FrameStatus
 from fauna_nb.widgets.session import (
     FORCE_PRESETS,
     SHORTCUTS,

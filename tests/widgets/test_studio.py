@@ -9,7 +9,7 @@ pytest.importorskip("pythreejs")
 import cv2  # noqa: E402
 
 import fauna_nb  # noqa: E402
-from fauna_nb.contours.track import FrameStatus  # noqa: E402
+from fauna_nb.contours.contour_track import FrameStatus  # noqa: E402
 from fauna_nb.widgets import Studio  # noqa: E402
 
 

@@ -65,6 +65,11 @@ from ._kernels import (
 
 __all__ = ["torque_pull_frame"]
 
+#: default relative stop of the sweeps (fraction of the mean residual): with noisy keypoints
+#: the residual levels off at the noise, and further sweeps only drift along the nearly
+#: unobservable directions (out-of-plane angles, axial twists), away from the prediction
+REL_TOLERANCE = 1e-2
+
 
 @numba.njit(cache=True, nogil=True)
 def _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c):  # pragma: no cover
@@ -336,9 +341,12 @@ def _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, u, de
 def torque_kernel(
     rest, parents, axes, subtree_end, angles, root_t, pseg, plocal, target0, target_px,
     weight, cam, adjust, infl_ptr, infl_idx, trans_idx, lower, upper, n_iter, tol, max_step,
-    relax, world, sagittal=True, symmetric=False,
+    relax, world, sagittal=True, symmetric=False, rel_tol=0.0,
 ):  # pragma: no cover - compiled
     """Pull one frame in place; returns (sweeps done, final mean residual px).
+
+    The sweeps stop when the mean residual changes by less than ``tol + rel_tol * residual``
+    (px), or falls below ``tol``.
 
     Forward kinematics runs once per sweep; in between, each adjustment
     recomputes only the adjusted segment and moves its subtree rigidly
@@ -478,7 +486,7 @@ def torque_kernel(
         # exact transforms again (no drift from the rigid updates)
         fk_range(rest, parents, axes, angles, root_t, world, 0, n)
         new = mean_residual(world, pseg, plocal, target_px, weight, cam)
-        done = abs(res - new) < tol or new < tol
+        done = abs(res - new) < tol + rel_tol * new or new < tol
         res = new
         if done:
             break
@@ -487,7 +495,7 @@ def torque_kernel(
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
                       max_step, relaxation=1.0, sagittal=True, symmetric=False,
-                      polish=float("inf"), polish_iterations=5):
+                      polish=float("inf"), polish_iterations=5, rel_tolerance=REL_TOLERANCE):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -516,6 +524,8 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
     symmetric : bool
         Each sweep visits the segments proximal to distal, then back distal
         to proximal (symmetric Gauss-Seidel).
+    rel_tolerance : float
+        The sweeps also stop when the residual changes by less than this fraction of itself.
     polish : float
         When the sweeps end above this mean residual (px), up to
         ``polish_iterations`` Levenberg-Marquardt iterations
@@ -534,7 +544,7 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
         float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
-        bool(symmetric),
+        bool(symmetric), float(rel_tolerance),
     )
     if not out[1] > polish:
         return out

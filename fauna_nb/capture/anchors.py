@@ -32,7 +32,7 @@ from fauna_nb.model.kinematics import forward_kinematics
 from fauna_nb.model.motion import Motion, Pose
 from fauna_nb.model.skeleton import Skeleton
 
-__all__ = ["WORLD", "Anchors", "anchor_points", "anchor_tracks", "candidate_mask"]
+__all__ = ["WORLD", "Anchors", "anchor_points", "anchor_tracks", "candidate_mask", "pixel_array"]
 
 #: Segment index of the world pseudo-segment (background anchors).
 WORLD = -1
@@ -207,6 +207,32 @@ def candidate_mask(
     return mask
 
 
+_SHAPES = {2: "(n, 2)", 3: "(n_frames, n_points, 2)"}
+
+
+def pixel_array(points, ndim: int = 2, name: str = "points") -> np.ndarray:
+    """``points`` as a float array of 2D image points, pixels.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2) or (n_frames, n_points, 2)
+    ndim : {2, 3}
+        Dimensions expected.
+    name : str
+        What the error message calls the array.
+
+    Raises
+    ------
+    ValueError
+        When the array does not have ``ndim`` dimensions with a last one of 2.
+    """
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim != ndim or arr.shape[-1] != 2:
+        raise ValueError(f"{name} must have shape {_SHAPES.get(ndim, ndim)} in pixels, "
+                         f"got {arr.shape}")
+    return arr
+
+
 def _pose_arrays(skeleton: Skeleton, pose) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(pose, Pose):
         return pose.rotations, pose.root_translation
@@ -249,9 +275,7 @@ def anchor_points(
     -------
     Anchors
     """
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"points must have shape (n, 2) in pixels, got {pts.shape}")
+    pts = pixel_array(points)
     n = pts.shape[0]
     if isinstance(candidates, str):
         specs = (candidates,) * n
@@ -328,9 +352,7 @@ def anchor_tracks(
     -------
     Anchors
     """
-    tr = np.asarray(tracks, dtype=float)
-    if tr.ndim != 3 or tr.shape[2] != 2:
-        raise ValueError(f"tracks must have shape (n_frames, n_points, 2), got {tr.shape}")
+    tr = pixel_array(tracks, 3, "tracks")
     n_frames, n, _ = tr.shape
     frames = np.broadcast_to(np.asarray(anchor_frame, dtype=np.int64), (n,))
     if np.any(frames < 0) or np.any(frames >= min(n_frames, motion.n_frames)):

@@ -124,6 +124,15 @@ def _axes_origins(rest, parents, axes, angles, root_t, world, U, O):  # pragma: 
 
 
 @numba.njit(cache=True, nogil=True)
+def _residual(world, pseg, plocal, target_px, cam, j, a, q):  # pragma: no cover - compiled
+    """Image residual ``(dx, dy)`` of vertex ``j`` in pixels; its world anchor is written to
+    ``a`` (3) and its image to ``q`` (2)."""
+    anchor_world(world, pseg[j], plocal[j], a)
+    project(cam, a, q)
+    return q[0] - target_px[j, 0], q[1] - target_px[j, 1]
+
+
+@numba.njit(cache=True, nogil=True)
 def _cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, weight, cam,
           theta, theta_prev, theta_key, is_angle, smooth, prior):  # pragma: no cover
     n = angles.shape[0]
@@ -135,10 +144,7 @@ def _cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, w
         w = weight[j]
         if w <= 0.0:
             continue
-        anchor_world(world, pseg[j], plocal[j], a)
-        project(cam, a, q)
-        dx = q[0] - target_px[j, 0]
-        dy = q[1] - target_px[j, 1]
+        dx, dy = _residual(world, pseg, plocal, target_px, cam, j, a, q)
         e += w * (dx * dx + dy * dy)
     for c in range(theta.shape[0]):
         if is_angle[c]:
@@ -207,11 +213,10 @@ def _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_se
         w = weight[j]
         if w <= 0.0:
             continue
-        anchor_world(world, pseg[j], plocal[j], a)
+        dx, dy = _residual(world, pseg, plocal, target_px, cam, j, a, q)
         camera_jacobian(cam, a, Jc)
-        project(cam, a, q)
-        rx = w * (q[0] - target_px[j, 0])
-        ry = w * (q[1] - target_px[j, 1])
+        rx = w * dx
+        ry = w * dy
         fx = Jc[0, 0] * rx + Jc[1, 0] * ry
         fy = Jc[0, 1] * rx + Jc[1, 1] * ry
         fz = Jc[0, 2] * rx + Jc[1, 2] * ry
@@ -253,8 +258,11 @@ def _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_se
 
 
 @numba.njit(cache=True, nogil=True)
-def _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx):  # pragma: no cover
-    """Temporal regulariser ``sum_i d_i^T Q_i d_i`` with ``d = theta - theta_prev`` per segment."""
+def _reg_terms(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ,
+               order):  # pragma: no cover - compiled
+    """Temporal regulariser ``sum_i d_i^T Q_i d_i`` with ``d = theta - theta_prev`` per segment
+    (returned); with ``order >= 1`` its half gradient is added to ``g``, with ``order == 2``
+    also its Hessian to ``JtJ``."""
     e = 0.0
     n = qblk.shape[0]
     for i in range(n):
@@ -265,24 +273,13 @@ def _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx):  # pragma: no 
             dr = theta[cr] - theta_prev[cr]
             for q in range(L):
                 cq = seg_par_idx[p0 + q]
-                e += dr * qblk[i, r, q] * (theta[cq] - theta_prev[cq])
+                v = qblk[i, r, q] * (theta[cq] - theta_prev[cq])
+                e += dr * v
+                if order >= 1:
+                    g[cr] += v
+                    if order == 2:
+                        JtJ[cr, cq] += qblk[i, r, q]
     return e
-
-
-@numba.njit(cache=True, nogil=True)
-def _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, hess):  # pragma: no cover
-    """Add the regulariser's half gradient to ``g`` (and its Hessian to ``JtJ`` if ``hess``)."""
-    n = qblk.shape[0]
-    for i in range(n):
-        p0 = seg_par_ptr[i]
-        L = seg_par_ptr[i + 1] - p0
-        for r in range(L):
-            cr = seg_par_idx[p0 + r]
-            for q in range(L):
-                cq = seg_par_idx[p0 + q]
-                g[cr] += qblk[i, r, q] * (theta[cq] - theta_prev[cq])
-                if hess:
-                    JtJ[cr, cq] += qblk[i, r, q]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -335,6 +332,18 @@ def _axis_blocks(U, nrm, seg_par_ptr, seg_par_idx, par_k, wo, wi, qblk):  # prag
 
 
 @numba.njit(cache=True, nogil=True)
+def _trial_cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, weight, cam,
+                theta, delta, lo, hi, trial, par_seg, par_k, theta_prev, theta_key, is_angle,
+                smooth, prior, qblk, seg_par_ptr, seg_par_idx, g, JtJ):  # pragma: no cover
+    """Cost at ``trial = theta + delta`` (kept in the box), which is also set as the pose."""
+    _step_in_box(theta, delta, lo, hi, trial)
+    _set_params(trial, par_seg, par_k, angles, root_t)
+    e = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, weight, cam,
+              trial, theta_prev, theta_key, is_angle, smooth, prior)
+    return e + _reg_terms(trial, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, 0)
+
+
+@numba.njit(cache=True, nogil=True)
 def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, weight, cam,
                par_seg, par_k, is_angle, seg_par_ptr, seg_par_idx, anc_ptr, anc_idx, trans_par,
                theta_prev, theta_key, smooth, prior, lo, hi, n_iter, damping, tol, world,
@@ -378,7 +387,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
     trial = np.empty(P)
     cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal, target_px, weight,
                  cam, theta, theta_prev, theta_key, is_angle, smooth, prior)
-    cost += _reg_cost(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx)
+    cost += _reg_terms(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, 0)
     mu = damping
     wsum = 0.0
     for j in range(pseg.shape[0]):
@@ -417,7 +426,7 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
                 p2 = prior * prior
                 JtJ[c1, c1] += s2 + p2
                 g[c1] += s2 * (theta[c1] - theta_prev[c1]) + p2 * (theta[c1] - theta_key[c1])
-        _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, True)
+        _reg_terms(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, 2)
         dmean = 0.0
         for c1 in range(P):
             dmean += JtJ[c1, c1]
@@ -434,12 +443,10 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             if not _cholesky_solve(A, y, Lc, q2, delta):
                 mu *= 4.0
                 continue
-            _step_in_box(theta, delta, lo, hi, trial)
-            _set_params(trial, par_seg, par_k, angles, root_t)
-            new_cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
-                             target_px, weight, cam, trial, theta_prev, theta_key, is_angle,
-                             smooth, prior)
-            new_cost += _reg_cost(trial, theta_prev, qblk, seg_par_ptr, seg_par_idx)
+            new_cost = _trial_cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
+                                   target_px, weight, cam, theta, delta, lo, hi, trial, par_seg,
+                                   par_k, theta_prev, theta_key, is_angle, smooth, prior, qblk,
+                                   seg_par_ptr, seg_par_idx, g, JtJ)
             if new_cost < cost:
                 accepted = True
                 mu = max(mu / 3.0, 1e-9)
@@ -459,16 +466,14 @@ def lsq_kernel(rest, parents, axes, angles, root_t, pseg, plocal, target_px, wei
             _axes_origins(rest, parents, axes, angles, root_t, world, U, O)
             _gradient(world, U, O, cam, pseg, plocal, target_px, weight, parents, par_seg, par_k,
                       theta, theta_prev, theta_key, is_angle, smooth, prior, F, Mo, Jc, a, q, g)
-            _reg_add(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, False)
+            _reg_terms(theta, theta_prev, qblk, seg_par_ptr, seg_par_idx, g, JtJ, 1)
             for c in range(P):
                 y[c] = -g[c]
             _solve_factored(Lc, y, q2, delta)
-            _step_in_box(theta, delta, lo, hi, trial)
-            _set_params(trial, par_seg, par_k, angles, root_t)
-            new_cost = _cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
-                             target_px, weight, cam, trial, theta_prev, theta_key, is_angle,
-                             smooth, prior)
-            new_cost += _reg_cost(trial, theta_prev, qblk, seg_par_ptr, seg_par_idx)
+            new_cost = _trial_cost(rest, parents, axes, angles, root_t, world, pseg, plocal,
+                                   target_px, weight, cam, theta, delta, lo, hi, trial, par_seg,
+                                   par_k, theta_prev, theta_key, is_angle, smooth, prior, qblk,
+                                   seg_par_ptr, seg_par_idx, g, JtJ)
             if new_cost >= cost:
                 _set_params(theta, par_seg, par_k, angles, root_t)
                 fk_range(rest, parents, axes, angles, root_t, world, 0, n)

@@ -72,32 +72,23 @@ REL_TOLERANCE = 1e-2
 
 
 @numba.njit(cache=True, nogil=True)
-def _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c):  # pragma: no cover
-    """World anchor ``a`` of vertex ``j`` and its contour vertex ``c`` at the anchor's depth."""
-    s = pseg[j]
-    x = plocal[j, 0]
-    y = plocal[j, 1]
-    z = plocal[j, 2]
-    for r in range(3):
-        a[r] = world[s, r, 0] * x + world[s, r, 1] * y + world[s, r, 2] * z + world[s, r, 3]
-    if cam[3] == np.inf:
-        c[0] = target0[j, 0]
-        c[1] = target0[j, 1]
-    else:
-        f = (cam[3] - a[2]) / cam[3]
-        c[0] = target0[j, 0] * f
-        c[1] = target0[j, 1] * f
-    c[2] = a[2]
+def _vertex(world, pseg, plocal, target0, weight, cam, j, a, c):  # pragma: no cover
+    """Weight of vertex ``j``; when positive, its world anchor ``a`` and its contour vertex
+    ``c`` at the anchor's depth are written."""
+    w = weight[j]
+    if w > 0.0:
+        anchor_world(world, pseg[j], plocal[j], a)
+        target_at_depth(cam, target0[j], a[2], c)
+    return w
 
 
 @numba.njit(cache=True, nogil=True)
 def _offsets(world, pseg, plocal, target0, weight, cam, j, o, q, p):  # pragma: no cover
     """Weight of vertex ``j``; when positive, ``q = a_j - o`` and ``p = c_j - o`` (its anchor and
     target at the anchor's depth) are written."""
-    w = weight[j]
+    w = _vertex(world, pseg, plocal, target0, weight, cam, j, q, p)
     if w <= 0.0:
         return 0.0
-    _anchor_and_target(world, pseg, plocal, target0, cam, j, q, p)
     for r in range(3):
         q[r] -= o[r]
         p[r] -= o[r]
@@ -156,6 +147,16 @@ def _trig_energy(k, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _descending(k, b, e0):  # pragma: no cover - compiled
+    """``b`` halved (up to 8 times) until the energy ``k`` is below ``e0`` there, else 0."""
+    for _ in range(8):
+        if _trig_energy(k, b) < e0:
+            return b
+        b *= 0.5
+    return 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, max_step, a, c,
                         k):  # pragma: no cover - compiled
     """Out-of-plane angle: the paper's closed form, guarded on the exact 1D energy.
@@ -171,17 +172,12 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
     does not flip bones out of the plane. ``a``, ``c`` (3) and ``k`` (4) are
     scratch.
     """
-    for r in range(4):
-        k[r] = 0.0
-    num = 0.0
-    newton = 0.0
-    gn = 0.0
+    k[:] = 0.0
+    num = newton = gn = 0.0
     for jj in range(idx.shape[0]):
-        j = idx[jj]
-        w = weight[j]
+        w = _vertex(world, pseg, plocal, target0, weight, cam, idx[jj], a, c)
         if w <= 0.0:
             continue
-        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
         A = (a[0] - o[0]) * X[0] + (a[1] - o[1]) * X[1]
         B = a[2] - o[2]
         C = (c[0] - o[0]) * X[0] + (c[1] - o[1]) * X[1]
@@ -199,11 +195,7 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
         return 0.0
     b = np.arctan(num / den)
     b = min(max(b, -max_step), max_step)
-    for _ in range(8):
-        if _trig_energy(k, b) < e0:
-            return b
-        b *= 0.5
-    return 0.0
+    return _descending(k, b, e0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -256,11 +248,7 @@ def _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u, max_step, a
         b = min(max(b - step, -max_step), max_step)
         if abs(step) < 1e-10:
             break
-    for _ in range(8):
-        if _trig_energy(k, b) < e0:
-            return b
-        b *= 0.5
-    return 0.0
+    return _descending(k, b, e0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -354,24 +342,13 @@ def torque_kernel(
     transform. No array is allocated inside the sweeps.
     """
     n = angles.shape[0]
-    P = np.empty((3, 3))
-    o = np.empty(3)
-    u = np.empty(3)
-    a = np.empty(3)
-    c = np.empty(3)
-    X = np.zeros(3)
-    kk = np.empty(4)
-    ev = np.empty(3)
-    E = np.empty((3, 3))
-    T = np.empty((3, 3))
-    G = np.empty((3, 3))
-    Rold = np.empty((3, 3))
-    R = np.empty((3, 3))
-    M = np.empty((3, 3))
-    zaxis = np.zeros(3)
+    vec = np.zeros((8, 3))  # scratch vectors
+    o, u, a, c, X, ev, zaxis, lat = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7]
     zaxis[2] = 1.0
-    lat = np.zeros(3)
     lat[2] = 1.0
+    kk = np.empty(4)
+    mat = np.empty((7, 3, 3))  # scratch matrices
+    P, E, T, G, Rold, R, M = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6]
     pairs = np.empty((n, 3), dtype=np.int64)
     n_pairs = mirror_pairs(rest, parents, pairs) if sagittal else 0
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
@@ -386,12 +363,9 @@ def torque_kernel(
             sy = 0.0
             sw = 0.0
             for jj in range(trans_idx.shape[0]):
-                j = trans_idx[jj]
-                w = weight[j]
+                w = _vertex(world, pseg, plocal, target0, weight, cam, trans_idx[jj], a, c)
                 if w <= 0.0:
                     continue
-                anchor_world(world, pseg[j], plocal[j], a)
-                target_at_depth(cam, target0[j], a[2], c)
                 sx += w * (c[0] - a[0])
                 sy += w * (c[1] - a[1])
                 sw += w

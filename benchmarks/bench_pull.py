@@ -15,16 +15,24 @@ and frames 1..N are pulled by:
 * ``scipy.optimize.least_squares`` (trf, analytic Jacobian from the same
   kernel) on the *same* objective as the optimisation pull.
 
+A second table pulls from ONE anchor frame the way ``fauna-nb pull`` does
+(:func:`~fauna_nb.capture.keypoint_pull.pull_keypoints` with its defaults: temporal
+prediction, polish, depth branches): the 83-segment horse trotting with forward
+travel at 30 fps, every joint a keypoint, side view, exact and with 1 px noise;
+torque (sweeps stopping at 1 % of the residual) against the same pull with the
+absolute stop alone (the torque pull before, the named baseline), and lsq.
+
 BLAS is limited to one thread (threadpoolctl). Besides the wall-clock time per
 frame (mean and median, which the targets use) the table gives the process CPU
 time per frame, which is less sensitive to other jobs on shared cores. Run::
 
-    python benchmarks/bench_pull.py [--frames 5]
+    python benchmarks/bench_pull.py [--frames 5] [--anchor-frames 12]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -71,11 +79,56 @@ def contour_scene(skeleton, n_per_contour=30):
     return np.array(seg), np.array(loc), spec
 
 
+def one_anchor_rows(n_frames, noise):
+    """Rows of the one-anchor-frame table: name -> (ms/frame, cpu ms/frame, 3D error % height)."""
+    from fauna_nb.capture import pull_torque
+    from fauna_nb.capture.groundtruth import rotate_motion
+    from fauna_nb.capture.keypoint_pull import pull_keypoints
+    from fauna_nb.capture.synthetic import horse_gait
+    from fauna_nb.model.rotations import matrix_from_euler
+
+    g = horse_gait("trot", n_frames=n_frames, fps=30.0, seed=1)
+    sk, m = g.skeleton, g.motion
+    root = forward_kinematics(sk, m)[:, 0, :3, 3]
+    d = root[-1] - root[0]
+    m = rotate_motion(sk, m, matrix_from_euler([0.0, np.arctan2(-d[2], d[0]), 0.0]))
+    jp = forward_kinematics(sk, m)[:, :, :3, 3]
+    height = float(np.ptp(jp[0, :, 1]))
+    cam = OrthographicCamera(400.0 / height, 500.0, 600.0)
+    xy = cam.project(jp)
+    if noise:
+        xy = xy + np.random.default_rng(0).normal(0.0, noise, xy.shape)
+        xy[0] = cam.project(jp[0])
+
+    def one(method, rel=None):
+        saved = pull_torque.REL_TOLERANCE
+        if rel is not None:
+            pull_torque.REL_TOLERANCE = rel
+        try:
+            t0, c0 = time.perf_counter(), time.process_time()
+            out = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        finally:
+            pull_torque.REL_TOLERANCE = saved
+        est = forward_kinematics(sk, out.motion)[1:, :, :3, 3].copy()
+        est[..., 2] += (jp[1:, :, 2].mean(axis=1) - est[..., 2].mean(axis=1))[:, None]
+        err = float(np.linalg.norm(est - jp[1:], axis=-1).mean() / height * 100)
+        return 1000 * wall / (n_frames - 1), 1000 * cpu / (n_frames - 1), err
+
+    return {
+        "torque (stop at 1 % of residual)": one("torque"),
+        "torque, absolute stop (before)": one("torque", 0.0),
+        "lsq": one("lsq"),
+    }
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=5, help="frames to pull (default 5)")
     ap.add_argument("--skip-scipy", action="store_true",
                     help="leave out scipy least_squares (slow on a loaded machine)")
+    ap.add_argument("--anchor-frames", type=int, default=12,
+                    help="frames of the one-anchor-frame table (0: leave it out)")
     args = ap.parse_args(argv)
     n = args.frames + 1
     skeleton, truth = horse_walk(n_frames=max(n, 11), fps=50.0, gait="walk")
@@ -185,7 +238,7 @@ def main(argv=None):
 
     print(f"horse: {skeleton.n_segments} segments, {len(CONTOURS)} contours, "
           f"{anchors.n_points} vertices, {prob.n_params} lsq parameters, "
-          f"{len(frames)} frames, BLAS threads = 1")
+          f"{len(frames)} frames, BLAS threads = 1, load average {os.getloadavg()[0]:.1f}")
     head = (f"{'method':36s} {'ms/frame':>9s} {'median':>8s} {'cpu ms':>8s} {'resid px':>9s} "
             f"{'cost px^2':>11s} {'3D err %h':>9s}")
     print(head)
@@ -199,6 +252,21 @@ def main(argv=None):
     print(f"targets: torque <= 5 ms/frame: {'met' if t_ms <= 5 else 'MISSED'} ({t_ms:.2f}); "
           f"lsq <= 25 ms/frame: {'met' if l_ms <= 25 else 'MISSED'} ({l_ms:.2f}); "
           f"lsq cost <= scipy cost: {'met' if better else 'MISSED'}")
+    if args.anchor_frames > 1:
+        # warm up the compiled kernels of the whole pull (prediction, branches, polish)
+        with threadpool_limits(limits=1, user_api="blas"):
+            one_anchor_rows(3, 0.0)
+            print(f"\none anchor frame (pull_keypoints defaults), horse trot with travel, "
+                  f"{skeleton.n_segments} segments, {args.anchor_frames} frames at 30 fps, "
+                  f"load average {os.getloadavg()[0]:.1f}")
+            head = f"{'case':8s} {'method':36s} {'ms/frame':>9s} {'cpu ms':>8s} {'3D err %h':>9s}"
+            print(head)
+            print("-" * len(head))
+            for noise in (0.0, 1.0):
+                for name, (ms, cpu, err) in one_anchor_rows(args.anchor_frames, noise).items():
+                    case = "exact" if noise == 0 else f"{noise:g} px"
+                    print(f"{case:8s} {name:36s} {ms:9.1f} {cpu:8.1f} {err:9.2f}")
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     return rows
 
 

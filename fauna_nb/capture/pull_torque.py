@@ -469,7 +469,7 @@ def torque_kernel(
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
                       max_step, relaxation=1.0, sagittal=True, symmetric=False,
-                      polish=float("inf"), polish_iterations=5, rel_tolerance=REL_TOLERANCE):
+                      polish=float("inf"), polish_iterations=5, rel_tolerance=None):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -498,8 +498,9 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
     symmetric : bool
         Each sweep visits the segments proximal to distal, then back distal
         to proximal (symmetric Gauss-Seidel).
-    rel_tolerance : float
-        The sweeps also stop when the residual changes by less than this fraction of itself.
+    rel_tolerance : float, optional
+        The sweeps also stop when the residual changes by less than this fraction of itself;
+        default the module's ``REL_TOLERANCE`` (1 %; 0 gives the absolute stop alone).
     polish : float
         When the sweeps end above this mean residual (px), up to
         ``polish_iterations`` Levenberg-Marquardt iterations
@@ -518,7 +519,7 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
         float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
-        bool(symmetric), float(rel_tolerance),
+        bool(symmetric), float(REL_TOLERANCE if rel_tolerance is None else rel_tolerance),
     )
     if not out[1] > polish:
         return out

@@ -66,3 +66,35 @@ def test_polish_finishes_what_the_sweeps_leave():
         res.append(r)
     assert res[0] > 0.05
     assert res[1] < 0.5 * res[0]
+
+
+def test_sweeps_stop_relative_to_the_residual():
+    """The sweeps stop once the residual levels off (changes by less than 1 % of itself)
+    instead of creeping on: fewer sweeps, within 5 % of the residual of the absolute stop."""
+    import fauna_nb
+    from fauna_nb.capture import OrthographicCamera, anchor_points, prepare_problem
+    from fauna_nb.capture.pull_torque import torque_pull_frame
+    from fauna_nb.model import forward_kinematics
+
+    sk = fauna_nb.horse()
+    n = sk.n_segments
+    rng = np.random.default_rng(1)
+    rot0 = np.zeros((n, 3))
+    rot1 = rot0 + rng.normal(0.0, 0.03, (n, 3))
+    cam = OrthographicCamera(300.0, 400.0, 300.0)
+    w0 = forward_kinematics(sk, (rot0, np.zeros(3)))
+    anchors = anchor_points(sk, (rot0, np.zeros(3)), cam.project(w0[:, :3, 3]), cam,
+                            candidates=[f"segment:{s}" for s in sk.names], frame=0)
+    exact = cam.project(anchors.world_points(forward_kinematics(sk, (rot1, np.zeros(3)))))
+    noisy = exact + rng.normal(0.0, 1.0, exact.shape)
+    prob = prepare_problem(sk, anchors, cam)
+    weight = np.ones(anchors.n_points)
+    out = {}
+    for name, target in (("exact", exact), ("noisy", noisy)):
+        for rel in (0.0, None):
+            a, t = rot0.copy(), np.zeros(3)
+            out[name, rel] = torque_pull_frame(prob, a, t, target, weight, n_iterations=300,
+                                               tolerance=1e-4, max_step=0.5, rel_tolerance=rel)
+    for name in ("exact", "noisy"):
+        assert out[name, None][0] < out[name, 0.0][0]  # fewer sweeps
+        assert out[name, None][1] < 1.05 * out[name, 0.0][1]  # about the same residual

@@ -98,3 +98,25 @@ def test_sweeps_stop_relative_to_the_residual():
     for name in ("exact", "noisy"):
         assert out[name, None][0] < out[name, 0.0][0]  # fewer sweeps
         assert out[name, None][1] < 1.05 * out[name, 0.0][1]  # about the same residual
+
+
+def test_gallop_torque_pull_is_nearly_deterministic():
+    """One anchor frame on the galloping horse, keypoints moved by up to 1e-4 px: the 3D error
+    changes by less than 0.05 % of the height (the issue's measure). Single joints still move
+    by up to ~0.15 % (start-dependent end points along the spine's nearly flat directions),
+    so the joint bound here is looser than the lsq pull's 0.05 % (test_pull_keypoints.py)."""
+    from test_pull_keypoints import _error, _scene  # the same scene (tests/capture on sys.path)
+
+    from fauna_nb.capture.keypoint_pull import pull_keypoints
+    from fauna_nb.model import forward_kinematics
+
+    sk, m, jp, height, cam, xy = _scene("gallop", n=20)
+    xy2 = xy + np.random.default_rng(3).uniform(-1e-4, 1e-4, xy.shape)
+    xy2[0] = xy[0]
+    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="torque")
+    b = pull_keypoints(sk, m.pose(0), xy2, cam, bodyparts=sk.names, method="torque")
+    pa = forward_kinematics(sk, a.motion)[:, :, :3, 3]
+    pb = forward_kinematics(sk, b.motion)[:, :, :3, 3]
+    moved = np.linalg.norm(pa - pb, axis=-1).max() / height * 100
+    ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
+    assert abs(ea - eb) < 0.05 and moved < 0.3, (moved, ea, eb)

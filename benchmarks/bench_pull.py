@@ -18,7 +18,8 @@ and frames 1..N are pulled by:
 A second table pulls from ONE anchor frame the way ``fauna-nb pull`` does
 (:func:`~fauna_nb.capture.keypoint_pull.pull_keypoints` with its defaults: temporal
 prediction, polish, depth branches): the 83-segment horse trotting with forward
-travel at 30 fps, every joint a keypoint, side view, exact and with 1 px noise;
+travel at 30 fps (``bench_accuracy.Case``: through a BVH file, its keypoints, side
+view), exact and with 1 px noise;
 torque (sweeps stopping at 1 % of the residual) against the same pull with the
 absolute stop alone (the torque pull before, the named baseline), and lsq.
 
@@ -80,40 +81,26 @@ def contour_scene(skeleton, n_per_contour=30):
 
 
 def one_anchor_rows(n_frames, noise):
-    """Rows of the one-anchor-frame table: name -> (ms/frame, cpu ms/frame, 3D error % height)."""
-    from fauna_nb.capture import pull_torque
-    from fauna_nb.capture.groundtruth import rotate_motion
-    from fauna_nb.capture.keypoint_pull import pull_keypoints
-    from fauna_nb.capture.synthetic import horse_gait
-    from fauna_nb.model.rotations import matrix_from_euler
+    """Rows of the one-anchor-frame table: name -> (ms/frame, cpu ms/frame, 3D error % height).
 
-    g = horse_gait("trot", n_frames=n_frames, fps=30.0, seed=1)
-    sk, m = g.skeleton, g.motion
-    root = forward_kinematics(sk, m)[:, 0, :3, 3]
-    d = root[-1] - root[0]
-    m = rotate_motion(sk, m, matrix_from_euler([0.0, np.arctan2(-d[2], d[0]), 0.0]))
-    jp = forward_kinematics(sk, m)[:, :, :3, 3]
-    height = float(np.ptp(jp[0, :, 1]))
-    cam = OrthographicCamera(400.0 / height, 500.0, 600.0)
-    xy = cam.project(jp)
-    if noise:
-        xy = xy + np.random.default_rng(0).normal(0.0, noise, xy.shape)
-        xy[0] = cam.project(jp[0])
+    The scene is ``bench_accuracy.Case("horse-trot")`` (side view, travel along the image)."""
+    from bench_accuracy import Case  # the accuracy benchmark's scene, in this folder
+
+    from fauna_nb.capture import pull_torque
+
+    case = Case("horse-trot", noise=noise, n_frames=n_frames)
 
     def one(method, rel=None):
         saved = pull_torque.REL_TOLERANCE
         if rel is not None:
             pull_torque.REL_TOLERANCE = rel
         try:
-            t0, c0 = time.perf_counter(), time.process_time()
-            out = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            c0 = time.process_time()
+            motion, wall = case.pull(method)
+            cpu = (time.process_time() - c0) / (case.n_frames - 1)
         finally:
             pull_torque.REL_TOLERANCE = saved
-        est = forward_kinematics(sk, out.motion)[1:, :, :3, 3].copy()
-        est[..., 2] += (jp[1:, :, 2].mean(axis=1) - est[..., 2].mean(axis=1))[:, None]
-        err = float(np.linalg.norm(est - jp[1:], axis=-1).mean() / height * 100)
-        return 1000 * wall / (n_frames - 1), 1000 * cpu / (n_frames - 1), err
+        return 1000 * wall, 1000 * cpu, case.error(motion)
 
     return {
         "torque (stop at 1 % of residual)": one("torque"),
@@ -255,9 +242,9 @@ def main(argv=None):
     if args.anchor_frames > 1:
         # warm up the compiled kernels of the whole pull (prediction, branches, polish)
         with threadpool_limits(limits=1, user_api="blas"):
-            one_anchor_rows(3, 0.0)
+            one_anchor_rows(4, 0.0)
             print(f"\none anchor frame (pull_keypoints defaults), horse trot with travel, "
-                  f"{skeleton.n_segments} segments, {args.anchor_frames} frames at 30 fps, "
+                  f"through a BVH file, {args.anchor_frames} frames at 30 fps, "
                   f"load average {os.getloadavg()[0]:.1f}")
             head = f"{'case':8s} {'method':36s} {'ms/frame':>9s} {'cpu ms':>8s} {'3D err %h':>9s}"
             print(head)

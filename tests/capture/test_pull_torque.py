@@ -38,26 +38,30 @@ def test_axis_step_recovers_a_rotation_about_a_tilted_axis(tilt):
     assert abs(b) < 1e-12
 
 
-def test_polish_finishes_what_the_sweeps_leave():
-    """One sweep leaves a residual; the LM polish from its result brings it down."""
+def _horse_frame(seed, sigma):
+    """The horse at rest anchored at its joints, and the joints' image after random joint
+    rotations of ``sigma`` rad: (problem, rest angles, target px)."""
     import fauna_nb
     from fauna_nb.capture import OrthographicCamera, anchor_points, prepare_problem
-    from fauna_nb.capture.pull_torque import torque_pull_frame
     from fauna_nb.model import forward_kinematics
 
     sk = fauna_nb.horse()
-    n = sk.n_segments
-    rng = np.random.default_rng(0)
-    rot0 = np.zeros((n, 3))
-    rot1 = rot0 + rng.normal(0.0, 0.05, (n, 3))
+    rot0 = np.zeros((sk.n_segments, 3))
+    rot1 = rot0 + np.random.default_rng(seed).normal(0.0, sigma, rot0.shape)
     cam = OrthographicCamera(300.0, 400.0, 300.0)
     w0 = forward_kinematics(sk, (rot0, np.zeros(3)))
-    w1 = forward_kinematics(sk, (rot1, np.zeros(3)))
     anchors = anchor_points(sk, (rot0, np.zeros(3)), cam.project(w0[:, :3, 3]), cam,
                             candidates=[f"segment:{s}" for s in sk.names], frame=0)
-    target = cam.project(anchors.world_points(w1))
-    prob = prepare_problem(sk, anchors, cam)
-    weight = np.ones(anchors.n_points)
+    target = cam.project(anchors.world_points(forward_kinematics(sk, (rot1, np.zeros(3)))))
+    return prepare_problem(sk, anchors, cam), rot0, target
+
+
+def test_polish_finishes_what_the_sweeps_leave():
+    """One sweep leaves a residual; the LM polish from its result brings it down."""
+    from fauna_nb.capture.pull_torque import torque_pull_frame
+
+    prob, rot0, target = _horse_frame(0, 0.05)
+    weight = np.ones(target.shape[0])
     res = []
     for polish in (np.inf, 0.0):
         a, t = rot0.copy(), np.zeros(3)
@@ -71,24 +75,11 @@ def test_polish_finishes_what_the_sweeps_leave():
 def test_sweeps_stop_relative_to_the_residual():
     """The sweeps stop once the residual levels off (changes by less than 1 % of itself)
     instead of creeping on: fewer sweeps, within 5 % of the residual of the absolute stop."""
-    import fauna_nb
-    from fauna_nb.capture import OrthographicCamera, anchor_points, prepare_problem
     from fauna_nb.capture.pull_torque import torque_pull_frame
-    from fauna_nb.model import forward_kinematics
 
-    sk = fauna_nb.horse()
-    n = sk.n_segments
-    rng = np.random.default_rng(1)
-    rot0 = np.zeros((n, 3))
-    rot1 = rot0 + rng.normal(0.0, 0.03, (n, 3))
-    cam = OrthographicCamera(300.0, 400.0, 300.0)
-    w0 = forward_kinematics(sk, (rot0, np.zeros(3)))
-    anchors = anchor_points(sk, (rot0, np.zeros(3)), cam.project(w0[:, :3, 3]), cam,
-                            candidates=[f"segment:{s}" for s in sk.names], frame=0)
-    exact = cam.project(anchors.world_points(forward_kinematics(sk, (rot1, np.zeros(3)))))
-    noisy = exact + rng.normal(0.0, 1.0, exact.shape)
-    prob = prepare_problem(sk, anchors, cam)
-    weight = np.ones(anchors.n_points)
+    prob, rot0, exact = _horse_frame(1, 0.03)
+    noisy = exact + np.random.default_rng(1).normal(0.0, 1.0, exact.shape)
+    weight = np.ones(exact.shape[0])
     out = {}
     for name, target in (("exact", exact), ("noisy", noisy)):
         for rel in (0.0, None):

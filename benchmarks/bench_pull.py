@@ -15,16 +15,25 @@ and frames 1..N are pulled by:
 * ``scipy.optimize.least_squares`` (trf, analytic Jacobian from the same
   kernel) on the *same* objective as the optimisation pull.
 
+A second table pulls from ONE anchor frame the way ``fauna-nb pull`` does
+(:func:`~fauna_nb.capture.keypoint_pull.pull_keypoints` with its defaults: temporal
+prediction, polish, depth branches): the 83-segment horse trotting with forward
+travel at 30 fps (``bench_accuracy.Case``: through a BVH file, its keypoints, side
+view), exact and with 1 px noise;
+torque (sweeps stopping at 1 % of the residual) against the same pull with the
+absolute stop alone (the torque pull before, the named baseline), and lsq.
+
 BLAS is limited to one thread (threadpoolctl). Besides the wall-clock time per
 frame (mean and median, which the targets use) the table gives the process CPU
 time per frame, which is less sensitive to other jobs on shared cores. Run::
 
-    python benchmarks/bench_pull.py [--frames 5]
+    python benchmarks/bench_pull.py [--frames 5] [--anchor-frames 12]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -71,11 +80,42 @@ def contour_scene(skeleton, n_per_contour=30):
     return np.array(seg), np.array(loc), spec
 
 
+def one_anchor_rows(n_frames, noise):
+    """Rows of the one-anchor-frame table: name -> (ms/frame, cpu ms/frame, 3D error % height).
+
+    The scene is ``bench_accuracy.Case("horse-trot")`` (side view, travel along the image)."""
+    from bench_accuracy import Case  # the accuracy benchmark's scene, in this folder
+
+    from fauna_nb.capture import pull_torque
+
+    case = Case("horse-trot", noise=noise, n_frames=n_frames)
+
+    def one(method, rel=None):
+        saved = pull_torque.REL_TOLERANCE
+        if rel is not None:
+            pull_torque.REL_TOLERANCE = rel
+        try:
+            c0 = time.process_time()
+            motion, wall = case.pull(method)
+            cpu = (time.process_time() - c0) / (case.n_frames - 1)
+        finally:
+            pull_torque.REL_TOLERANCE = saved
+        return 1000 * wall, 1000 * cpu, case.error(motion)
+
+    return {
+        "torque (stop at 1 % of residual)": one("torque"),
+        "torque, absolute stop (before)": one("torque", 0.0),
+        "lsq": one("lsq"),
+    }
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=5, help="frames to pull (default 5)")
     ap.add_argument("--skip-scipy", action="store_true",
                     help="leave out scipy least_squares (slow on a loaded machine)")
+    ap.add_argument("--anchor-frames", type=int, default=12,
+                    help="frames of the one-anchor-frame table (0: leave it out)")
     args = ap.parse_args(argv)
     n = args.frames + 1
     skeleton, truth = horse_walk(n_frames=max(n, 11), fps=50.0, gait="walk")
@@ -185,7 +225,7 @@ def main(argv=None):
 
     print(f"horse: {skeleton.n_segments} segments, {len(CONTOURS)} contours, "
           f"{anchors.n_points} vertices, {prob.n_params} lsq parameters, "
-          f"{len(frames)} frames, BLAS threads = 1")
+          f"{len(frames)} frames, BLAS threads = 1, load average {os.getloadavg()[0]:.1f}")
     head = (f"{'method':36s} {'ms/frame':>9s} {'median':>8s} {'cpu ms':>8s} {'resid px':>9s} "
             f"{'cost px^2':>11s} {'3D err %h':>9s}")
     print(head)
@@ -199,6 +239,21 @@ def main(argv=None):
     print(f"targets: torque <= 5 ms/frame: {'met' if t_ms <= 5 else 'MISSED'} ({t_ms:.2f}); "
           f"lsq <= 25 ms/frame: {'met' if l_ms <= 25 else 'MISSED'} ({l_ms:.2f}); "
           f"lsq cost <= scipy cost: {'met' if better else 'MISSED'}")
+    if args.anchor_frames > 1:
+        # warm up the compiled kernels of the whole pull (prediction, branches, polish)
+        with threadpool_limits(limits=1, user_api="blas"):
+            one_anchor_rows(4, 0.0)
+            print(f"\none anchor frame (pull_keypoints defaults), horse trot with travel, "
+                  f"through a BVH file, {args.anchor_frames} frames at 30 fps, "
+                  f"load average {os.getloadavg()[0]:.1f}")
+            head = f"{'case':8s} {'method':36s} {'ms/frame':>9s} {'cpu ms':>8s} {'3D err %h':>9s}"
+            print(head)
+            print("-" * len(head))
+            for noise in (0.0, 1.0):
+                for name, (ms, cpu, err) in one_anchor_rows(args.anchor_frames, noise).items():
+                    case = "exact" if noise == 0 else f"{noise:g} px"
+                    print(f"{case:8s} {name:36s} {ms:9.1f} {cpu:8.1f} {err:9.2f}")
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     return rows
 
 

@@ -65,34 +65,30 @@ from ._kernels import (
 
 __all__ = ["torque_pull_frame"]
 
+#: default relative stop of the sweeps (fraction of the mean residual): with noisy keypoints
+#: the residual levels off at the noise, and further sweeps only drift along the nearly
+#: unobservable directions (out-of-plane angles, axial twists), away from the prediction
+REL_TOLERANCE = 1e-2
+
 
 @numba.njit(cache=True, nogil=True)
-def _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c):  # pragma: no cover
-    """World anchor ``a`` of vertex ``j`` and its contour vertex ``c`` at the anchor's depth."""
-    s = pseg[j]
-    x = plocal[j, 0]
-    y = plocal[j, 1]
-    z = plocal[j, 2]
-    for r in range(3):
-        a[r] = world[s, r, 0] * x + world[s, r, 1] * y + world[s, r, 2] * z + world[s, r, 3]
-    if cam[3] == np.inf:
-        c[0] = target0[j, 0]
-        c[1] = target0[j, 1]
-    else:
-        f = (cam[3] - a[2]) / cam[3]
-        c[0] = target0[j, 0] * f
-        c[1] = target0[j, 1] * f
-    c[2] = a[2]
+def _vertex(world, pseg, plocal, target0, weight, cam, j, a, c):  # pragma: no cover
+    """Weight of vertex ``j``; when positive, its world anchor ``a`` and its contour vertex
+    ``c`` at the anchor's depth are written."""
+    w = weight[j]
+    if w > 0.0:
+        anchor_world(world, pseg[j], plocal[j], a)
+        target_at_depth(cam, target0[j], a[2], c)
+    return w
 
 
 @numba.njit(cache=True, nogil=True)
 def _offsets(world, pseg, plocal, target0, weight, cam, j, o, q, p):  # pragma: no cover
     """Weight of vertex ``j``; when positive, ``q = a_j - o`` and ``p = c_j - o`` (its anchor and
     target at the anchor's depth) are written."""
-    w = weight[j]
+    w = _vertex(world, pseg, plocal, target0, weight, cam, j, q, p)
     if w <= 0.0:
         return 0.0
-    _anchor_and_target(world, pseg, plocal, target0, cam, j, q, p)
     for r in range(3):
         q[r] -= o[r]
         p[r] -= o[r]
@@ -151,6 +147,16 @@ def _trig_energy(k, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _descending(k, b, e0):  # pragma: no cover - compiled
+    """``b`` halved (up to 8 times) until the energy ``k`` is below ``e0`` there, else 0."""
+    for _ in range(8):
+        if _trig_energy(k, b) < e0:
+            return b
+        b *= 0.5
+    return 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, max_step, a, c,
                         k):  # pragma: no cover - compiled
     """Out-of-plane angle: the paper's closed form, guarded on the exact 1D energy.
@@ -166,17 +172,12 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
     does not flip bones out of the plane. ``a``, ``c`` (3) and ``k`` (4) are
     scratch.
     """
-    for r in range(4):
-        k[r] = 0.0
-    num = 0.0
-    newton = 0.0
-    gn = 0.0
+    k[:] = 0.0
+    num = newton = gn = 0.0
     for jj in range(idx.shape[0]):
-        j = idx[jj]
-        w = weight[j]
+        w = _vertex(world, pseg, plocal, target0, weight, cam, idx[jj], a, c)
         if w <= 0.0:
             continue
-        _anchor_and_target(world, pseg, plocal, target0, cam, j, a, c)
         A = (a[0] - o[0]) * X[0] + (a[1] - o[1]) * X[1]
         B = a[2] - o[2]
         C = (c[0] - o[0]) * X[0] + (c[1] - o[1]) * X[1]
@@ -194,11 +195,7 @@ def _out_of_plane_angle(world, pseg, plocal, target0, weight, cam, idx, o, X, ma
         return 0.0
     b = np.arctan(num / den)
     b = min(max(b, -max_step), max_step)
-    for _ in range(8):
-        if _trig_energy(k, b) < e0:
-            return b
-        b *= 0.5
-    return 0.0
+    return _descending(k, b, e0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -251,11 +248,7 @@ def _axis_step(world, pseg, plocal, target0, weight, cam, idx, o, u, max_step, a
         b = min(max(b - step, -max_step), max_step)
         if abs(step) < 1e-10:
             break
-    for _ in range(8):
-        if _trig_energy(k, b) < e0:
-            return b
-        b *= 0.5
-    return 0.0
+    return _descending(k, b, e0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -336,9 +329,12 @@ def _rotate_world(rest, parents, axes, angles, root_t, world, i, i1, P, o, u, de
 def torque_kernel(
     rest, parents, axes, subtree_end, angles, root_t, pseg, plocal, target0, target_px,
     weight, cam, adjust, infl_ptr, infl_idx, trans_idx, lower, upper, n_iter, tol, max_step,
-    relax, world, sagittal=True, symmetric=False,
+    relax, world, sagittal=True, symmetric=False, rel_tol=0.0,
 ):  # pragma: no cover - compiled
     """Pull one frame in place; returns (sweeps done, final mean residual px).
+
+    The sweeps stop when the mean residual changes by less than ``tol + rel_tol * residual``
+    (px), or falls below ``tol``.
 
     Forward kinematics runs once per sweep; in between, each adjustment
     recomputes only the adjusted segment and moves its subtree rigidly
@@ -346,24 +342,13 @@ def torque_kernel(
     transform. No array is allocated inside the sweeps.
     """
     n = angles.shape[0]
-    P = np.empty((3, 3))
-    o = np.empty(3)
-    u = np.empty(3)
-    a = np.empty(3)
-    c = np.empty(3)
-    X = np.zeros(3)
-    kk = np.empty(4)
-    ev = np.empty(3)
-    E = np.empty((3, 3))
-    T = np.empty((3, 3))
-    G = np.empty((3, 3))
-    Rold = np.empty((3, 3))
-    R = np.empty((3, 3))
-    M = np.empty((3, 3))
-    zaxis = np.zeros(3)
+    vec = np.zeros((8, 3))  # scratch vectors
+    o, u, a, c, X, ev, zaxis, lat = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7]
     zaxis[2] = 1.0
-    lat = np.zeros(3)
     lat[2] = 1.0
+    kk = np.empty(4)
+    mat = np.empty((7, 3, 3))  # scratch matrices
+    P, E, T, G, Rold, R, M = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6]
     pairs = np.empty((n, 3), dtype=np.int64)
     n_pairs = mirror_pairs(rest, parents, pairs) if sagittal else 0
     fk_range(rest, parents, axes, angles, root_t, world, 0, n)
@@ -378,12 +363,9 @@ def torque_kernel(
             sy = 0.0
             sw = 0.0
             for jj in range(trans_idx.shape[0]):
-                j = trans_idx[jj]
-                w = weight[j]
+                w = _vertex(world, pseg, plocal, target0, weight, cam, trans_idx[jj], a, c)
                 if w <= 0.0:
                     continue
-                anchor_world(world, pseg[j], plocal[j], a)
-                target_at_depth(cam, target0[j], a[2], c)
                 sx += w * (c[0] - a[0])
                 sy += w * (c[1] - a[1])
                 sw += w
@@ -478,7 +460,7 @@ def torque_kernel(
         # exact transforms again (no drift from the rigid updates)
         fk_range(rest, parents, axes, angles, root_t, world, 0, n)
         new = mean_residual(world, pseg, plocal, target_px, weight, cam)
-        done = abs(res - new) < tol or new < tol
+        done = abs(res - new) < tol + rel_tol * new or new < tol
         res = new
         if done:
             break
@@ -487,7 +469,7 @@ def torque_kernel(
 
 def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iterations, tolerance,
                       max_step, relaxation=1.0, sagittal=True, symmetric=False,
-                      polish=float("inf"), polish_iterations=5):
+                      polish=float("inf"), polish_iterations=5, rel_tolerance=None):
     """Pull one frame with the torque method (in place on ``angles``, ``root_t``).
 
     Parameters
@@ -516,6 +498,9 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
     symmetric : bool
         Each sweep visits the segments proximal to distal, then back distal
         to proximal (symmetric Gauss-Seidel).
+    rel_tolerance : float, optional
+        The sweeps also stop when the residual changes by less than this fraction of itself;
+        default the module's ``REL_TOLERANCE`` (1 %; 0 gives the absolute stop alone).
     polish : float
         When the sweeps end above this mean residual (px), up to
         ``polish_iterations`` Levenberg-Marquardt iterations
@@ -534,7 +519,7 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
         problem.infl_ptr, problem.infl_idx, problem.trans_idx, problem.lower, problem.upper,
         int(n_iterations),
         float(tolerance), float(max_step), float(relaxation), problem.world, bool(sagittal),
-        bool(symmetric),
+        bool(symmetric), float(REL_TOLERANCE if rel_tolerance is None else rel_tolerance),
     )
     if not out[1] > polish:
         return out

@@ -130,7 +130,7 @@ def _inside(path: Path, folder: Path) -> bool:
 
 def _to_json(value, where: str, out_dir: Path | None, files: list):
     """Result -> JSON-compatible value; files in ``out_dir`` are listed in ``files``."""
-    from fauna_nb.io.json_format import _encode
+    from fauna_nb.model._jsonsafe import encode as _encode
 
     if isinstance(value, (str, Path)) and out_dir is not None and Path(value).is_file() \
             and _inside(Path(value), out_dir):
@@ -157,7 +157,8 @@ def _to_json(value, where: str, out_dir: Path | None, files: list):
 
 def _special_to_json(value, where: str):
     from fauna_nb.capture.camera import Camera
-    from fauna_nb.io.json_format import _encode, motion_to_dict, skeleton_to_dict
+    from fauna_nb.io.json_format import motion_to_dict, skeleton_to_dict
+    from fauna_nb.model._jsonsafe import encode as _encode
     from fauna_nb.model.motion import Motion
     from fauna_nb.model.skeleton import Skeleton
 
@@ -191,7 +192,7 @@ def _special_to_json(value, where: str):
 
 def _from_json(value, entry: Path, out_dir: Path | None):
     """Inverse of :func:`_to_json`."""
-    from fauna_nb.io.json_format import _decode
+    from fauna_nb.model._jsonsafe import decode as _decode
 
     if isinstance(value, list):
         return [_from_json(v, entry, out_dir) for v in value]

@@ -20,7 +20,7 @@ import fauna_nb
 
 PACKAGE = Path(fauna_nb.__file__).resolve().parent
 CORE = ("model", "video", "image", "contours", "capture", "motion", "io", "data")
-UPPER = ("view", "project", "project_io", "batch", "cli", "demo", "widgets")
+UPPER = ("view", "project", "project_io", "results_cache", "batch", "cli", "demo", "widgets")
 #: part -> parts it may import (the package root ``fauna_nb`` itself is lazy and allowed)
 ALLOWED = {
     "model": set(),
@@ -32,6 +32,7 @@ ALLOWED = {
     "io": {"model", "video", "image", "contours", "capture", "motion"},
     "data": {"io", "video", "model", "image"},
     "view": set(),
+    "results_cache": set(CORE),
     "project_io": {*CORE, "view"},
     "project": {*CORE, "project_io", "view"},
     "batch": {*CORE, "project", "project_io", "demo", "view"},

@@ -199,9 +199,10 @@ def reflect_subtree(skeleton: Skeleton, angles: np.ndarray, root_t: np.ndarray, 
 
 def align_to_prediction(skeleton: Skeleton, angles: np.ndarray, root_t: np.ndarray,
                         pred_depth: np.ndarray, segments: np.ndarray, *,
-                        min_depth: float = 0.0) -> tuple[np.ndarray, tuple]:
+                        min_depth: float | np.ndarray = 0.0) -> tuple[np.ndarray, tuple]:
     """Reflect, proximal to distal, the subtrees of the bones whose depth has the sign
-    opposite to the predicted one (both larger than ``min_depth`` in size).
+    opposite to the predicted one (both larger than ``min_depth`` in size; a scalar or one
+    value per segment, shape (n_segments,), model units).
 
     Used on the prediction before a frame is solved (so that a bone crossing the image
     plane starts on the far side instead of bouncing back) and by :func:`choose_branches`.
@@ -213,12 +214,13 @@ def align_to_prediction(skeleton: Skeleton, angles: np.ndarray, root_t: np.ndarr
     a = np.asarray(angles, dtype=float).copy()
     t = np.asarray(root_t, dtype=float)
     pred = np.asarray(pred_depth, dtype=float)
+    md = np.broadcast_to(np.asarray(min_depth, dtype=float), pred.shape)
     world = forward_kinematics(skeleton, (a, t))
     done = []
     for s in np.asarray(segments, dtype=np.int64):
         s = int(s)
         d = float(skeleton.lengths[s] * world[s, 2, 2])
-        if d * pred[s] < 0 and abs(d) > min_depth and abs(pred[s]) > min_depth:
+        if d * pred[s] < 0 and abs(d) > md[s] and abs(pred[s]) > md[s]:
             a = reflect_subtree(skeleton, a, t, s, world)
             world = forward_kinematics(skeleton, (a, t))
             done.append(s)
@@ -240,7 +242,8 @@ def choose_branches(
     *,
     limit_violation: Callable[[np.ndarray], float] | None = None,
     residual_slack: float = 0.05,
-    min_depth: float = 0.0,
+    min_depth: float | np.ndarray = 0.0,
+    residual_ratio: float = 1.05,
 ) -> tuple[np.ndarray, np.ndarray, BranchChoice]:
     """Keep the depth branch of each bone that is continuous in time.
 
@@ -248,7 +251,7 @@ def choose_branches(
     predicted one (``depth * pred < 0``, both larger than ``min_depth`` in size) has
     its subtree reflected (:func:`reflect_subtree`); the frame is then re-solved once
     (``solve``) from the reflected pose. The re-solved pose is kept when its residual
-    is at most ``residual_slack`` px (plus 5 %) above the solve's, its depths are
+    is at most ``residual_slack`` px above ``residual_ratio`` times the solve's, its depths are
     closer to the prediction (sum of squared differences over ``segments``) and, with
     ``limit_violation``, it violates the joint limits no more. Equal costs keep the
     solve (a deterministic rule).
@@ -270,9 +273,11 @@ def choose_branches(
         Size of the joint-limit violation of a pose (0 inside the limits).
     residual_slack : float
         Pixels the re-solved branch may fit worse than the solve.
-    min_depth : float
+    min_depth : float or ndarray, shape (n_segments,)
         Bones shallower than this (model units) are not tested (their two branches
         nearly coincide).
+    residual_ratio : float
+        Relative part of the allowed residual increase (1.05: 5 %).
 
     Returns
     -------
@@ -292,7 +297,7 @@ def choose_branches(
     r0 = residual(a0, t0)
     r1 = residual(a1, t1)
     d1 = bone_depths(skeleton, forward_kinematics(skeleton, (a1, t1)))
-    better = (r1 <= r0 * 1.05 + residual_slack
+    better = (r1 <= r0 * residual_ratio + residual_slack
               and _depth_cost(d1, pred, segs) < _depth_cost(d0, pred, segs))
     if better and limit_violation is not None:
         better = limit_violation(a1) <= limit_violation(a0) + 1e-9

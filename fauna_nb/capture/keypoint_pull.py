@@ -102,7 +102,10 @@ def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
     kw = {"warm_start": "predict", "segment_adjust": leaves,
           "n_iterations": 300, "lsq_iterations": 100, "velocity_gain": 0.0,
           "out_of_plane_weight": 0.5, "in_plane_weight": 0.5,
-          "rescue_residual": 1.0, "polish": True, "branches": bool(branches)}
+          "rescue_residual": 1.0, "polish": True, "branches": bool(branches),
+          # noise-aware: with noisy keypoints (residuals above noise_floor) the out-of-plane
+          # angles lean on the prediction (0 on exact 2D: unchanged there)
+          "noise_weight": 60.0}
     if iterations is not None:
         kw["n_iterations" if method == "torque" else "lsq_iterations"] = int(iterations)
     if tolerance is not None:

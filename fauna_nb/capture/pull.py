@@ -290,31 +290,44 @@ def _size_scale(skeleton, motion_init, anchors, sub, camera, frames) -> float:
     return size / 400.0 if np.isfinite(size) and size > 0 else 1.0
 
 
+def _temporal_form(problem, pose, w_out, w_in):
+    """Per-segment quadratic forms ``(n_segments, 3, 3)`` of the temporal regulariser at
+    ``pose`` (angles, root translation), weights in px per radian; None when both are 0."""
+    if w_out <= 0 and w_in <= 0:
+        return None
+    qblk = np.zeros((problem.rest.shape[0], 3, 3))
+    temporal_blocks(problem.rest, problem.parents, problem.axes,
+                    np.ascontiguousarray(pose[0], dtype=float),
+                    np.ascontiguousarray(pose[1], dtype=float),
+                    problem.world, problem.seg_par_ptr, problem.seg_par_idx,
+                    problem.par_k, float(w_out), float(w_in), qblk)
+    return qblk
+
+
 def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t, target,
-               weight, size_scale, rot, trans, pred=None):
+               weight, size_scale, rot, trans, pred=None, extra_weight=0.0, reg=None):
     """One frame of the optimisation pull (in place); returns (iterations, cost).
 
     ``pred`` (angles, root translation): the frame's prediction, the centre of the temporal
     regulariser with ``warm_start="predict"`` (default: the start pose ``angles, root_t``).
+    ``extra_weight`` (px per radian) is added to the out-of-plane temporal weight (the
+    noise-aware part); ``reg`` (centre parameters, quadratic forms) replaces the temporal
+    regulariser.
     """
     key = problem.params_of(motion_init.rotations[f], motion_init.root_translation[f])
     if pred is None:
         pred = (angles, root_t)
-    if settings.warm_start == "predict" and prev >= 0:
-        theta_prev = problem.params_of(*pred)  # the prediction
-    elif prev >= 0:
-        theta_prev = problem.params_of(rot[prev], trans[prev])
+    if reg is not None:
+        theta_prev, qblk = reg
     else:
-        theta_prev = key
-    qblk = None
-    if settings.out_of_plane_weight > 0 or settings.in_plane_weight > 0:
-        qblk = np.zeros((skeleton.n_segments, 3, 3))
-        temporal_blocks(problem.rest, problem.parents, problem.axes,
-                        np.ascontiguousarray(pred[0], dtype=float),
-                        np.ascontiguousarray(pred[1], dtype=float),
-                        problem.world, problem.seg_par_ptr, problem.seg_par_idx,
-                        problem.par_k, settings.out_of_plane_weight * size_scale,
-                        settings.in_plane_weight * size_scale, qblk)
+        if settings.warm_start == "predict" and prev >= 0:
+            theta_prev = problem.params_of(*pred)  # the prediction
+        elif prev >= 0:
+            theta_prev = problem.params_of(rot[prev], trans[prev])
+        else:
+            theta_prev = key
+        qblk = _temporal_form(problem, pred, *_temporal_weights(settings, size_scale,
+                                                                 extra_weight))
     return lsq_pull_frame(problem, angles, root_t, target, weight, theta_prev, key,
                           n_iterations=settings.lsq_iterations,
                           damping=settings.damping, smoothness=settings.smoothness,
@@ -322,12 +335,33 @@ def _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t
                           temporal=qblk)
 
 
-def _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight) -> float:
-    """Mean pixel distance of the weighted vertices to their targets."""
+def _temporal_weights(settings, size_scale, extra_weight=0.0):
+    """(out-of-plane, in-plane) temporal weights of a frame, px per radian; the noise-aware
+    ``extra_weight`` holds the out-of-plane angles only (the depth of a bone near the
+    image plane is what noisy keypoints cannot tell; its in-plane swing they can)."""
+    return ((settings.out_of_plane_weight + extra_weight) * size_scale,
+            settings.in_plane_weight * size_scale)
+
+
+def _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight,
+                   power=1) -> float:
+    """Mean pixel distance of the weighted vertices to their targets (``power=2``: the
+    root-mean-square distance)."""
     world = forward_kinematics(skeleton, (angles, root_t))
     q = problem.camera.project(anchors.world_points(world)[sub])
-    r = np.linalg.norm(q - target, axis=1)
-    return float((r * weight).sum() / max(weight.sum(), 1e-12))
+    r = np.linalg.norm(q - target, axis=1) ** power
+    m = float((r * weight).sum() / max(weight.sum(), 1e-12))
+    return m if power == 1 else m ** (1.0 / power)
+
+
+def _noise_level(rms: np.ndarray, f: int, half: int, floor: float) -> float:
+    """Noise level of frame ``f`` above ``floor``, px: the median of the finite per-frame
+    RMS residuals within ``half`` frames of it, minus ``floor`` (0 when below it)."""
+    v = rms[max(0, f - half):f + half + 1]
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0.0
+    return max(0.0, float(np.median(v)) - floor)
 
 
 def _pixels_per_unit(camera) -> float:
@@ -368,12 +402,13 @@ def _root_shift(problem, skeleton, anchors, sub, angles, root_t, target, visible
 
 
 def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init, f, prev,
-                 angles, root_t, target, weight, size_scale, rot, trans, pred) -> int:
+                 angles, root_t, target, weight, size_scale, rot, trans, pred,
+                 extra_weight=0.0) -> int:
     """Solve one frame in place with ``method`` from the start ``angles, root_t``;
     returns the iterations (sweeps plus LM iterations)."""
     if method != "torque":
         it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t,
-                           target, weight, size_scale, rot, trans, pred)
+                           target, weight, size_scale, rot, trans, pred, extra_weight)
         return int(it)
     it, res_t = torque_pull_frame(problem, angles, root_t, target, weight,
                                   n_iterations=settings.n_iterations,
@@ -385,7 +420,8 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
         # converge the sweeps' end point to the regularised optimum (a continuous function
         # of the input; the sweeps stop wherever the residual change falls below tolerance)
         it2, cost_t = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles,
-                                 root_t, target, weight, size_scale, rot, trans, pred)
+                                 root_t, target, weight, size_scale, rot, trans, pred,
+                                 extra_weight)
         it += it2
         res_t = _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight)
     if res_t > settings.rescue_residual:
@@ -393,7 +429,7 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
         # kept when it is better (lower regularised cost when polished, else lower residual)
         a2, t2 = pred[0].copy(), pred[1].copy()
         it2, cost2 = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, a2, t2,
-                                target, weight, size_scale, rot, trans, pred)
+                                target, weight, size_scale, rot, trans, pred, extra_weight)
         it += it2
         better = cost2 < cost_t if settings.polish else (
             _mean_residual(problem, skeleton, anchors, sub, a2, t2, target, weight) < res_t)
@@ -401,6 +437,79 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
             angles[:] = a2
             root_t[:] = t2
     return int(it)
+
+
+def _branch_slack(settings, noise: float) -> dict:
+    """Residual slack of the branch test at a noise level (px above the floor): the
+    exact-2D rule (0.05 px + 5 %) shrinks toward "fits as well" as the noise grows, by
+    ``1 / (1 + branch_noise_depth * noise)``."""
+    k = 1.0 / (1.0 + settings.branch_noise_depth * noise)
+    return {"residual_slack": 0.05 * k, "residual_ratio": 1.0 + 0.05 * k}
+
+
+def _blend_centre(problem, c1, q1, c2, q2):
+    """Centre of the sum of two per-segment quadratic regularisers ``(theta - c_k)^T Q_k
+    (theta - c_k)``: per segment ``(Q1 + Q2)^-1 (Q1 c1 + Q2 c2)``; parameters of no
+    segment (root translation) keep ``c1``. Returns (centre, Q1 + Q2)."""
+    if q1 is None:
+        return c2, q2
+    q = q1 + q2
+    c = c1.copy()
+    ptr, idx = problem.seg_par_ptr, problem.seg_par_idx
+    for i in range(q.shape[0]):
+        cols = idx[ptr[i]:ptr[i + 1]]
+        n = len(cols)
+        if n == 0:
+            continue
+        A = q[i, :n, :n]
+        b = q1[i, :n, :n] @ c1[cols] + q2[i, :n, :n] @ c2[cols]
+        try:
+            c[cols] = np.linalg.solve(A, b)
+        except np.linalg.LinAlgError:
+            c[cols] = c1[cols]
+    return c, q
+
+
+def _refine_two_sided(problem, skeleton, settings, motion_init, rot, trans, frames, rms,
+                      kept, size_scale, table) -> np.ndarray:
+    """Two-sided refinement of a sequential pull, in place on ``rot``, ``trans``.
+
+    ``settings.smooth_passes`` sweeps, alternately forward and backward over the pulled
+    frames, re-solve each frame by the optimisation pull from its current pose, with its
+    own temporal regulariser (centred on its prediction) plus one toward the mean of its
+    neighbours' poses, of weight ``smooth_weight`` times the frame's noise level (px above
+    ``noise_floor``; half at the clip's ends). Frames at noise level 0 are skipped.
+
+    Returns the iterations per frame, ``(n_frames,)``.
+    """
+    n_frames = rot.shape[0]
+    its = np.zeros(n_frames, dtype=np.int64)
+    order = np.array(sorted(int(f) for f in frames if int(f) in kept), dtype=np.int64)
+    half, floor = int(settings.noise_window), float(settings.noise_floor)
+    noise = {int(f): _noise_level(rms, int(f), half, floor) for f in order}
+    for p in range(int(settings.smooth_passes)):
+        for f in (order if p % 2 == 0 else order[::-1]):
+            f = int(f)
+            s = noise[f]
+            if s <= 0:
+                continue
+            nb = [g for g in (f - 1, f + 1) if 0 <= g < n_frames]
+            da = np.mean([_wrapped(rot[g] - rot[f]) for g in nb], axis=0)
+            centre = (rot[f] + da, np.mean([trans[g] for g in nb], axis=0))
+            w2 = settings.smooth_weight * s * size_scale * len(nb) / 2.0
+            target, weight, pred, extra = kept[f]
+            q1 = _temporal_form(problem, pred, *_temporal_weights(settings, size_scale, extra))
+            q2 = _temporal_form(problem, centre, w2, w2)
+            reg = _blend_centre(problem, problem.params_of(*pred), q1,
+                                problem.params_of(*centre), q2)
+            angles, root_t = rot[f].copy(), trans[f].copy()
+            it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, -1, angles, root_t,
+                               target, weight, size_scale, rot, trans, pred, reg=reg)
+            if table is not None:
+                angles = table.project(angles[None])[0]
+            rot[f], trans[f] = angles, root_t
+            its[f] += int(it)
+    return its
 
 
 def _violation(table):
@@ -520,6 +629,12 @@ def pull(
     branch_segs = branch_segments(skeleton, problem.adjust)
     min_depth = settings.branch_min_depth / _pixels_per_unit(camera)
     flips = np.zeros(n_frames, dtype=np.int64)
+    ppu = _pixels_per_unit(camera)
+    bone_px = np.asarray(skeleton.lengths, dtype=float) * ppu
+    rms = np.full(n_frames, np.nan)  # per-frame RMS residual after the solve, px
+    half = int(settings.noise_window)
+    floor = float(settings.noise_floor)
+    kept = {}  # per frame: (target, weight, prediction, extra weight) for the refinement
     for f in frames:
         f = int(f)
         angles = rot[f].copy()
@@ -563,19 +678,27 @@ def pull(
                                                   branch_segs)
             flips[f] = len(aligned)
         pred = (angles.copy(), root_t.copy())
+        extra = settings.noise_weight * _noise_level(rms, f, half, floor)
 
-        def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred):
+        def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred,
+                  extra=extra):
             return _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
-                                f, prev, a_, t_, target, weight, size_scale, rot, trans, pred)
+                                f, prev, a_, t_, target, weight, size_scale, rot, trans, pred,
+                                extra)
 
         it = solve(angles, root_t)
+        rms[f] = _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target,
+                                weight, power=2) if weight.sum() > 0 else np.nan
         if pred_depth is not None:
+            noise = _noise_level(rms, f, half, floor)
+            depth_min = np.maximum(min_depth, settings.branch_noise_depth
+                                   * np.sqrt(bone_px * noise) / ppu)
             angles, root_t, choice = choose_branches(
                 skeleton, angles, root_t, pred_depth, branch_segs, solve,
                 lambda a_, t_, target=target, weight=weight: _mean_residual(
                     problem, skeleton, anchors, sub, a_, t_, target, weight),
                 limit_violation=None if table is None else _violation(table),
-                min_depth=min_depth)
+                min_depth=depth_min, **_branch_slack(settings, noise))
             it += choice.iterations
             flips[f] += len(choice.flipped)
         if table is not None:  # reach cones (ranges are already clipped in the kernels)
@@ -584,6 +707,11 @@ def pull(
         trans[f] = root_t
         iterations[f] = it
         done[f] = True
+        kept[f] = (target, weight, pred, extra)
+
+    if settings.smooth_passes > 0 and settings.smooth_weight > 0:
+        iterations += _refine_two_sided(problem, skeleton, settings, motion_init, rot, trans,
+                                        frames, rms, kept, size_scale, table)
 
     motion = Motion(rot, trans, motion_init.fps)
     world = forward_kinematics(skeleton, motion)

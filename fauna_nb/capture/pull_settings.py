@@ -144,6 +144,34 @@ class PullSettings:
         Bones whose depth, or predicted depth, is smaller than this many pixels (at the
         camera's scale) are not tested: their branches nearly coincide, and with noisy
         keypoints the sign of a shallow bone's depth is noise.
+    noise_floor : float
+        Keypoint noise level below which the keypoints count as exact, pixels. The noise
+        level ``s`` of a frame is the median, over the pulled frames within
+        ``noise_window`` frames of it, of each frame's root-mean-square residual; the
+        noise-aware decisions below use ``max(0, s - noise_floor)`` (0 on exact 2D, so
+        the behaviour there is that of the settings without them; continuous in ``s``).
+    noise_window : int
+        Half-width of the window of the noise level, frames.
+    noise_weight : float
+        Optimisation pull: added to ``out_of_plane_weight`` per
+        pixel of noise level (pixels per radian per pixel): noisier keypoints lean more
+        on the prediction.
+    branch_noise_depth : float
+        Branch test: a bone of image length ``L`` px is tested only when its depth and
+        predicted depth exceed ``branch_noise_depth * sqrt(L * s)`` px too (the depth of
+        a bone near the image plane is known to about ``sqrt(2 L sigma)`` from noisy
+        keypoints), and the mirrored branch must fit within ``residual slack`` that
+        shrinks with the noise level (a re-solve that fits worse than the noise explains
+        is another pose, not the mirror image).
+    smooth_passes : int
+        Two-sided refinement after the sequential pull: this many sweeps (alternating
+        forward and backward) that re-solve every pulled frame by the optimisation pull
+        with a regulariser toward the mean pose of its two neighbours, of weight
+        ``smooth_weight * s`` (px per radian, for a subject 400 px in size), added to
+        the frame's own temporal regulariser. Frames with ``s = 0`` are not re-solved
+        (nothing changes on exact 2D).
+    smooth_weight : float
+        Weight of the two-sided regulariser per pixel of noise level.
     """
 
     adjust: tuple = ("plane", "out")
@@ -173,6 +201,12 @@ class PullSettings:
     polish: bool = False
     branches: bool = False
     branch_min_depth: float = 3.0
+    noise_floor: float = 0.02
+    noise_window: int = 7
+    noise_weight: float = 0.0
+    branch_noise_depth: float = 0.0
+    smooth_passes: int = 0
+    smooth_weight: float = 0.0
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -189,10 +223,13 @@ class PullSettings:
             raise ValueError(f"relaxation must lie in (0, 2), got {self.relaxation!r}")
         for name in ("tolerance", "max_step", "damping", "smoothness", "prior", "lsq_tolerance",
                      "velocity_gain", "out_of_plane_weight", "in_plane_weight",
-                     "branch_min_depth"):
+                     "branch_min_depth", "noise_floor", "noise_weight", "branch_noise_depth",
+                     "smooth_weight"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if int(self.noise_window) < 0 or int(self.smooth_passes) < 0:
+            raise ValueError("noise_window and smooth_passes must be >= 0")
         if self.warm_start not in _WARM:
             raise ValueError(f"warm_start must be one of {_WARM}, got {self.warm_start!r}")
         if self.occlusion_exclude not in ("self", "adjacent"):
@@ -252,6 +289,12 @@ class PullSettings:
             "polish": bool(self.polish),
             "branches": bool(self.branches),
             "branch_min_depth": float(self.branch_min_depth),
+            "noise_floor": float(self.noise_floor),
+            "noise_window": int(self.noise_window),
+            "noise_weight": float(self.noise_weight),
+            "branch_noise_depth": float(self.branch_noise_depth),
+            "smooth_passes": int(self.smooth_passes),
+            "smooth_weight": float(self.smooth_weight),
         }
         return meta, {}
 

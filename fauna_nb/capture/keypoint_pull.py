@@ -105,7 +105,8 @@ def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
           "rescue_residual": 1.0, "polish": True, "branches": bool(branches),
           # noise-aware: with noisy keypoints (residuals above noise_floor) the out-of-plane
           # angles lean on the prediction (0 on exact 2D: unchanged there)
-          "noise_weight": 60.0}
+          # and a bone is branch-tested only when deeper than its depth's noise
+          "noise_weight": 60.0, "branch_noise_depth": 2.0}
     if iterations is not None:
         kw["n_iterations" if method == "torque" else "lsq_iterations"] = int(iterations)
     if tolerance is not None:

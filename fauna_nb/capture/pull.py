@@ -439,6 +439,12 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
     return int(it)
 
 
+def _noise_depth(settings, bone_px: np.ndarray, noise: float) -> np.ndarray:
+    """Per bone, the depth (px) below which its sign is noise at a noise level (px above
+    the floor): ``branch_noise_depth * sqrt(L * noise)`` for a bone ``L`` px long."""
+    return settings.branch_noise_depth * np.sqrt(bone_px * noise)
+
+
 def _branch_slack(settings, noise: float) -> dict:
     """Residual slack of the branch test at a noise level (px above the floor): the
     exact-2D rule (0.05 px + 5 %) shrinks toward "fits as well" as the noise grows, by
@@ -673,9 +679,12 @@ def pull(
             if 0 <= prev2 < n_frames and done[prev2]:
                 d2 = bone_depths(skeleton, forward_kinematics(skeleton, (rot[prev2], trans[prev2])))
             pred_depth = predicted_depths(d1, d2)
-            # start a bone that is crossing the image plane on the far side
-            angles, aligned = align_to_prediction(skeleton, angles, root_t, pred_depth,
-                                                  branch_segs)
+            # start a bone that is crossing the image plane on the far side (with noisy
+            # keypoints: only a bone deeper than its depth's noise; none on exact 2D)
+            angles, aligned = align_to_prediction(
+                skeleton, angles, root_t, pred_depth, branch_segs,
+                min_depth=_noise_depth(settings, bone_px, _noise_level(rms, f, half, floor))
+                / ppu)
             flips[f] = len(aligned)
         pred = (angles.copy(), root_t.copy())
         extra = settings.noise_weight * _noise_level(rms, f, half, floor)
@@ -691,8 +700,7 @@ def pull(
                                 weight, power=2) if weight.sum() > 0 else np.nan
         if pred_depth is not None:
             noise = _noise_level(rms, f, half, floor)
-            depth_min = np.maximum(min_depth, settings.branch_noise_depth
-                                   * np.sqrt(bone_px * noise) / ppu)
+            depth_min = np.maximum(min_depth, _noise_depth(settings, bone_px, noise) / ppu)
             angles, root_t, choice = choose_branches(
                 skeleton, angles, root_t, pred_depth, branch_segs, solve,
                 lambda a_, t_, target=target, weight=weight: _mean_residual(

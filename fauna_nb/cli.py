@@ -114,6 +114,11 @@ def _add_pull(sub) -> None:
                    help="no depth-branch disambiguation (by default a bone whose depth "
                         "turns against the motion of the previous frames is mirrored and "
                         "the frame re-solved, kept when it fits as well)")
+    p.add_argument("--smooth-passes", type=int, default=0, metavar="N",
+                   help="two-sided refinement after the sequential pull: N sweeps re-solving "
+                        "every frame toward the mean of its neighbours, weighted by the "
+                        "keypoints' noise level estimated from the residuals (default 0: "
+                        "off; no effect on exact keypoints)")
     p.add_argument("--out", required=True, help="output BVH file")
     p.set_defaults(func=_run_pull)
 
@@ -203,7 +208,8 @@ def _run_pull(args) -> int:
         out = pull_keypoints(skeleton, pose, tracks.points, camera, bodyparts=tracks.bodyparts,
                              anchor_frame=a, mapping=dict(args.map), method=args.method, fps=fps,
                              keyframes=keyframes, iterations=args.iterations,
-                             tolerance=args.tolerance, branches=args.branches)
+                             tolerance=args.tolerance, branches=args.branches,
+                             smooth_passes=args.smooth_passes)
     except ValueError as exc:
         raise SystemExit(f"fauna-nb pull: {exc}") from None
     dt = time.perf_counter() - t0

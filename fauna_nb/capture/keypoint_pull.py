@@ -86,7 +86,8 @@ def match_bodyparts(skeleton: Skeleton, bodyparts: Sequence[str],
 def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
                               iterations: int | None = None,
                               tolerance: float | None = None,
-                              branches: bool = True) -> PullSettings:
+                              branches: bool = True,
+                              smooth_passes: int = 0) -> PullSettings:
     """Settings for pulling through keypoints from one (or a few) anchor frames.
 
     The pose is predicted from the previous frames (``warm_start="predict"``),
@@ -94,6 +95,14 @@ def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
     both methods iterate to a tolerance with a generous cap, torque frames are
     finished by the optimisation pull (``polish``) and depth branches are
     disambiguated (``branches``, :mod:`fauna_nb.capture.branches`).
+
+    Noise-aware: the keypoints' noise level is estimated from the residuals (0 on exact
+    2D, where nothing below changes); with noise the out-of-plane angles lean on the
+    prediction (``noise_weight``), only bones deeper than their depth's noise are
+    branch-tested (``branch_noise_depth``) and the torque sweeps stop at a small part of
+    the noise (``noise_tolerance``). ``smooth_passes`` > 0 adds the two-sided refinement
+    (``smooth_weight`` 20); it is off by default: on the pull protocol's 1 px noise cases
+    it changed the 3D error by less than 0.05 % of height (see docs/pull.md).
     """
     leaves = {
         s.name: () for i, s in enumerate(skeleton.segments)
@@ -106,7 +115,10 @@ def default_keypoint_settings(skeleton: Skeleton, method: str = "lsq", *,
           # noise-aware: with noisy keypoints (residuals above noise_floor) the out-of-plane
           # angles lean on the prediction (0 on exact 2D: unchanged there)
           # and a bone is branch-tested only when deeper than its depth's noise
-          "noise_weight": 60.0, "branch_noise_depth": 2.0}
+          "noise_weight": 60.0, "branch_noise_depth": 2.0,
+          # and the torque sweeps stop at a small part of the noise (polish converges)
+          "noise_tolerance": 0.001,
+          "smooth_passes": int(smooth_passes), "smooth_weight": 20.0}
     if iterations is not None:
         kw["n_iterations" if method == "torque" else "lsq_iterations"] = int(iterations)
     if tolerance is not None:
@@ -130,6 +142,7 @@ def pull_keypoints(
     iterations: int | None = None,
     tolerance: float | None = None,
     branches: bool = True,
+    smooth_passes: int = 0,
 ) -> KeypointPull:
     """Pull a skeleton through 2D keypoint tracks from one anchor frame.
 
@@ -157,6 +170,9 @@ def pull_keypoints(
         Override the method's iteration cap and tolerance.
     branches : bool
         Depth-branch disambiguation (default on; ignored with ``settings``).
+    smooth_passes : int
+        Sweeps of the two-sided refinement after the sequential pull (default 0: off;
+        ignored with ``settings``; see :func:`default_keypoint_settings`).
 
     Returns
     -------
@@ -184,7 +200,8 @@ def pull_keypoints(
     pts[:, absent] = np.nan  # vertices absent in the anchor frame must never pull
     if settings is None:
         settings = default_keypoint_settings(skeleton, method, iterations=iterations,
-                                             tolerance=tolerance, branches=branches)
+                                             tolerance=tolerance, branches=branches,
+                                             smooth_passes=smooth_passes)
     rot = np.repeat(np.asarray(rot0, dtype=float)[None], n_frames, axis=0)
     trans = np.repeat(np.asarray(t0, dtype=float)[None], n_frames, axis=0)
     fixed = {a}

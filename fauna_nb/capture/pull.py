@@ -354,10 +354,14 @@ def _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weig
     return m if power == 1 else m ** (1.0 / power)
 
 
-def _noise_level(rms: np.ndarray, f: int, half: int, floor: float) -> float:
+def _noise_level(rms: np.ndarray, f: int, half: int, floor: float,
+                 current: float | None = None) -> float:
     """Noise level of frame ``f`` above ``floor``, px: the median of the finite per-frame
-    RMS residuals within ``half`` frames of it, minus ``floor`` (0 when below it)."""
-    v = rms[max(0, f - half):f + half + 1]
+    RMS residuals within ``half`` frames of it (with ``current`` as frame ``f``'s), minus
+    ``floor`` (0 when below it)."""
+    v = rms[max(0, f - half):f + half + 1].copy()
+    if current is not None:
+        v[f - max(0, f - half)] = current
     v = v[np.isfinite(v)]
     if v.size == 0:
         return 0.0
@@ -403,19 +407,27 @@ def _root_shift(problem, skeleton, anchors, sub, angles, root_t, target, visible
 
 def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init, f, prev,
                  angles, root_t, target, weight, size_scale, rot, trans, pred,
-                 extra_weight=0.0) -> int:
+                 extra_weight=0.0, noise=0.0, noise_of=None) -> int:
     """Solve one frame in place with ``method`` from the start ``angles, root_t``;
-    returns the iterations (sweeps plus LM iterations)."""
+    returns the iterations (sweeps plus LM iterations). ``noise``: the frame's noise level
+    (px above the floor), which loosens the sweeps' tolerance by ``noise_tolerance``;
+    ``noise_of`` (the frame's RMS residual -> noise level): with it, the polish of the
+    torque sweeps weighs the noise level that includes the sweeps' own residual (the
+    first frames have no other)."""
     if method != "torque":
         it, _ = _lsq_frame(problem, skeleton, settings, motion_init, f, prev, angles, root_t,
                            target, weight, size_scale, rot, trans, pred, extra_weight)
         return int(it)
     it, res_t = torque_pull_frame(problem, angles, root_t, target, weight,
                                   n_iterations=settings.n_iterations,
-                                  tolerance=settings.tolerance,
+                                  tolerance=settings.tolerance
+                                  + settings.noise_tolerance * noise,
                                   max_step=settings.max_step,
                                   relaxation=settings.relaxation)
     cost_t = np.inf
+    if settings.polish and noise_of is not None and settings.noise_weight > 0:
+        extra_weight = settings.noise_weight * noise_of(_mean_residual(
+            problem, skeleton, anchors, sub, angles, root_t, target, weight, power=2))
     if settings.polish:
         # converge the sweeps' end point to the regularised optimum (a continuous function
         # of the input; the sweeps stop wherever the residual change falls below tolerance)
@@ -687,13 +699,15 @@ def pull(
                 / ppu)
             flips[f] = len(aligned)
         pred = (angles.copy(), root_t.copy())
-        extra = settings.noise_weight * _noise_level(rms, f, half, floor)
+        noise0 = _noise_level(rms, f, half, floor)  # from the frames solved so far
+        extra = settings.noise_weight * noise0
 
         def solve(a_, t_, f=f, prev=prev, target=target, weight=weight, pred=pred,
-                  extra=extra):
+                  extra=extra, noise0=noise0):
             return _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
                                 f, prev, a_, t_, target, weight, size_scale, rot, trans, pred,
-                                extra)
+                                extra, noise0,
+                                lambda r, f=f: _noise_level(rms, f, half, floor, current=r))
 
         it = solve(angles, root_t)
         rms[f] = _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target,

@@ -172,6 +172,10 @@ class PullSettings:
         (nothing changes on exact 2D).
     smooth_weight : float
         Weight of the two-sided regulariser per pixel of noise level.
+    noise_tolerance : float
+        Torque pull: ``tolerance`` plus this fraction of the noise level (px): with noisy
+        keypoints the sweeps stop once the residual changes by a small part of the noise
+        (with ``polish`` the optimisation pull then converges the end point).
     """
 
     adjust: tuple = ("plane", "out")
@@ -207,6 +211,7 @@ class PullSettings:
     branch_noise_depth: float = 0.0
     smooth_passes: int = 0
     smooth_weight: float = 0.0
+    noise_tolerance: float = 0.0
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")
@@ -224,7 +229,7 @@ class PullSettings:
         for name in ("tolerance", "max_step", "damping", "smoothness", "prior", "lsq_tolerance",
                      "velocity_gain", "out_of_plane_weight", "in_plane_weight",
                      "branch_min_depth", "noise_floor", "noise_weight", "branch_noise_depth",
-                     "smooth_weight"):
+                     "smooth_weight", "noise_tolerance"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -295,6 +300,7 @@ class PullSettings:
             "branch_noise_depth": float(self.branch_noise_depth),
             "smooth_passes": int(self.smooth_passes),
             "smooth_weight": float(self.smooth_weight),
+            "noise_tolerance": float(self.noise_tolerance),
         }
         return meta, {}
 

@@ -112,3 +112,67 @@ def test_keyframes_are_held_and_errors():
         pull_keypoints(sk, m.pose(0), xy[0], cam, bodyparts=sk.names)
     with pytest.raises(ValueError, match="no bodypart"):
         pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=[f"x{i}" for i in range(len(sk.names))])
+
+
+_NOISE_OFF = {"noise_weight": 0.0, "branch_noise_depth": 0.0, "noise_tolerance": 0.0}
+
+
+def _settings(sk, method, **changes):
+    from fauna_nb.capture.keypoint_pull import default_keypoint_settings
+
+    return default_keypoint_settings(sk, method).replace(**changes)
+
+
+@pytest.mark.parametrize("method", ["lsq", "torque"])
+def test_noise_aware_pull_changes_nothing_on_exact_keypoints(method):
+    """Exact 2D: the residuals stay below the noise floor, so the noise-aware settings and
+    the two-sided refinement leave the pull bit for bit as without them."""
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=16)
+    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method,
+                       smooth_passes=2)
+    b = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method,
+                       settings=_settings(sk, method, **_NOISE_OFF))
+    assert np.array_equal(a.motion.rotations, b.motion.rotations)
+    assert np.array_equal(a.motion.root_translation, b.motion.root_translation)
+
+
+def test_noise_aware_pull_is_more_accurate_with_noisy_keypoints():
+    """1 px keypoint noise: holding the out-of-plane angles by the estimated noise level
+    lowers the depth error (the depth of a bone near the image plane is below the noise)."""
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=30, noise=1.0)
+    on = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="lsq")
+    off = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="lsq",
+                         settings=_settings(sk, "lsq", **_NOISE_OFF))
+    e_on, e_off = _error(sk, on.motion, jp, height), _error(sk, off.motion, jp, height)
+    assert e_on < 0.85 * e_off and e_on < 3.0, (e_on, e_off)
+
+
+def test_two_sided_refinement_smooths_noisy_motion():
+    """With noise the refinement re-solves each frame toward its neighbours: the joints'
+    frame-to-frame acceleration drops, the fit stays within the noise."""
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20, noise=1.0)
+    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="lsq")
+    b = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method="lsq",
+                       smooth_passes=2)
+
+    def accel(motion):
+        p = forward_kinematics(sk, motion)[:, :, :3, 3]
+        return float(np.linalg.norm(np.diff(p, 2, axis=0), axis=-1).mean())
+
+    assert accel(b.motion) < 0.9 * accel(a.motion)
+    assert np.nanmean(b.result.residuals[1:]) < 1.5
+
+
+@pytest.mark.parametrize("method", ["lsq", "torque"])
+def test_tiny_input_change_with_noisy_keypoints(method):
+    """The noise-aware decisions are continuous: noisy keypoints moved by 1e-4 px move every
+    joint by less than 0.05 % of the height."""
+    sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20, noise=1.0)
+    xy2 = xy + np.random.default_rng(3).uniform(-1e-4, 1e-4, xy.shape)
+    xy2[0] = xy[0]
+    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
+    b = pull_keypoints(sk, m.pose(0), xy2, cam, bodyparts=sk.names, method=method)
+    pa = forward_kinematics(sk, a.motion)[:, :, :3, 3]
+    pb = forward_kinematics(sk, b.motion)[:, :, :3, 3]
+    moved = np.linalg.norm(pa - pb, axis=-1).max() / height * 100
+    assert moved < 0.05, (method, moved)

@@ -149,3 +149,22 @@ def test_no_ambiguity_no_change():
     assert res_on.branch_flips.sum() == 0 and res_off.branch_flips is None
     assert np.array_equal(res_on.motion.rotations, res_off.motion.rotations)
     assert err_on < 0.01
+
+
+def test_align_takes_a_depth_threshold_per_segment():
+    """A per-segment ``min_depth`` (the noise-aware threshold of the pull): a bone shallower
+    than its own threshold is not reflected, one deeper is."""
+    sk = _leg()
+    m = _motion(3, 0.6, 0.2)
+    rot, tr = m.rotations[1], m.root_translation[1]
+    d = bone_depths(sk, forward_kinematics(sk, (rot, tr)))
+    pred = -d  # every bone predicted on the other side
+    segs = branch_segments(sk)
+    assert 1 in segs and abs(d[1]) > 0.1
+    _, done = align_to_prediction(sk, rot, tr, pred, segs, min_depth=np.zeros(sk.n_segments))
+    assert done and done[0] == 1
+    md = np.zeros(sk.n_segments)
+    md[1] = abs(d[1]) * 1.01  # the thigh only: too shallow for its threshold
+    a, done = align_to_prediction(sk, rot, tr, pred, segs, min_depth=md)
+    assert 1 not in done
+    assert np.allclose(a[:2], rot[:2])

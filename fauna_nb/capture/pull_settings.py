@@ -205,13 +205,15 @@ class PullSettings:
     polish: bool = False
     branches: bool = False
     branch_min_depth: float = 3.0
+    # noise-aware decisions (off at 0); the noise level is measured above the floor
     noise_floor: float = 0.02
     noise_window: int = 7
     noise_weight: float = 0.0
     branch_noise_depth: float = 0.0
+    noise_tolerance: float = 0.0
+    # two-sided refinement (off at 0 passes)
     smooth_passes: int = 0
     smooth_weight: float = 0.0
-    noise_tolerance: float = 0.0
 
     def __post_init__(self):
         _flags(self.adjust, "adjust")

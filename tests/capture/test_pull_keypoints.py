@@ -90,15 +90,21 @@ def test_tiny_input_change_gives_tiny_output_change(take, n, method):
     meet this yet: its sweeps end at start-dependent points of the horse's nearly flat
     spine directions, which the polish does not remove; see docs/pull.md.)"""
     sk, m, jp, height, cam, xy = _scene(take, n=n)
+    moved, (a, b) = _perturbed(sk, m, cam, xy, method, height)
+    ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
+    assert moved < 0.05 and abs(ea - eb) < 0.05, (take, method, moved, ea, eb)
+
+
+def _perturbed(sk, m, cam, xy, method, height):
+    """Pull ``xy`` and ``xy`` moved by up to 1e-4 px (anchor frame exact): the largest joint
+    move between the two in % of the height, and both pulls."""
     xy2 = xy + np.random.default_rng(3).uniform(-1e-4, 1e-4, xy.shape)
     xy2[0] = xy[0]
     a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
     b = pull_keypoints(sk, m.pose(0), xy2, cam, bodyparts=sk.names, method=method)
     pa = forward_kinematics(sk, a.motion)[:, :, :3, 3]
     pb = forward_kinematics(sk, b.motion)[:, :, :3, 3]
-    moved = np.linalg.norm(pa - pb, axis=-1).max() / height * 100
-    ea, eb = _error(sk, a.motion, jp, height), _error(sk, b.motion, jp, height)
-    assert moved < 0.05 and abs(ea - eb) < 0.05, (take, method, moved, ea, eb)
+    return np.linalg.norm(pa - pb, axis=-1).max() / height * 100, (a, b)
 
 
 def test_keyframes_are_held_and_errors():
@@ -168,11 +174,5 @@ def test_tiny_input_change_with_noisy_keypoints(method):
     """The noise-aware decisions are continuous: noisy keypoints moved by 1e-4 px move every
     joint by less than 0.05 % of the height."""
     sk, m, jp, height, cam, xy = _scene("cmu_12_01_walk.bvh", n=20, noise=1.0)
-    xy2 = xy + np.random.default_rng(3).uniform(-1e-4, 1e-4, xy.shape)
-    xy2[0] = xy[0]
-    a = pull_keypoints(sk, m.pose(0), xy, cam, bodyparts=sk.names, method=method)
-    b = pull_keypoints(sk, m.pose(0), xy2, cam, bodyparts=sk.names, method=method)
-    pa = forward_kinematics(sk, a.motion)[:, :, :3, 3]
-    pb = forward_kinematics(sk, b.motion)[:, :, :3, 3]
-    moved = np.linalg.norm(pa - pb, axis=-1).max() / height * 100
+    moved, _ = _perturbed(sk, m, cam, xy, method, height)
     assert moved < 0.05, (method, moved)

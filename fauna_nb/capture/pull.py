@@ -425,9 +425,6 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
                                   max_step=settings.max_step,
                                   relaxation=settings.relaxation)
     cost_t = np.inf
-    if settings.polish and noise_of is not None and settings.noise_weight > 0:
-        extra_weight = settings.noise_weight * noise_of(_mean_residual(
-            problem, skeleton, anchors, sub, angles, root_t, target, weight, power=2))
     if settings.polish:
         # converge the sweeps' end point to the regularised optimum (a continuous function
         # of the input; the sweeps stop wherever the residual change falls below tolerance)
@@ -435,8 +432,19 @@ def _solve_frame(problem, skeleton, anchors, sub, settings, method, motion_init,
                                  root_t, target, weight, size_scale, rot, trans, pred,
                                  extra_weight)
         it += it2
+        if noise_of is not None and settings.noise_weight > 0:
+            # again with the noise level that includes this frame's own converged residual
+            # (0 on exact 2D: nothing is re-solved there)
+            extra2 = settings.noise_weight * noise_of(_mean_residual(
+                problem, skeleton, anchors, sub, angles, root_t, target, weight, power=2))
+            if extra2 > 0:
+                extra_weight = extra2
+                it2, cost_t = _lsq_frame(problem, skeleton, settings, motion_init, f, prev,
+                                         angles, root_t, target, weight, size_scale, rot,
+                                         trans, pred, extra_weight)
+                it += it2
         res_t = _mean_residual(problem, skeleton, anchors, sub, angles, root_t, target, weight)
-    if res_t > settings.rescue_residual:
+    if res_t > settings.rescue_residual + noise:
         # stuck (a chain folded into a local minimum): a joint solve from the prediction,
         # kept when it is better (lower regularised cost when polished, else lower residual)
         a2, t2 = pred[0].copy(), pred[1].copy()

@@ -127,8 +127,9 @@ class PullSettings:
         radian of world rotation out of / in the image plane (for a subject 400 px
         in size; scaled with it).
     rescue_residual : float
-        Torque pull: a frame ending above this mean residual (px) is also solved
-        by the optimisation pull from the prediction; the better one is kept.
+        Torque pull: a frame ending above this mean residual (px) plus its noise level
+        (see ``noise_floor``) is also solved by the optimisation pull from the
+        prediction; the better one is kept.
     polish : bool
         Torque pull: finish every frame with the optimisation pull from the sweeps'
         end point, so that the result is the regularised optimum (converged to

@@ -137,9 +137,7 @@ def test_the_checker_sees_violations(tmp_path):
 
 #: package -> submodule names its ``__init__`` rebinds to a function, to be renamed after
 #: this round (plan in docs/architecture.md, "Names"); nothing may join this list
-SHADOWED = {
-    "capture": {"pull"},
-}
+SHADOWED: dict[str, set[str]] = {}
 
 
 def _shadowing(package: Path) -> set[str]:
@@ -172,6 +170,7 @@ def test_the_shadowing_check_sees_it(tmp_path):
 
 
 @pytest.mark.parametrize("old, new", [
+    ("fauna_nb.capture.pull", "fauna_nb.capture.pull_driver"),
     ("fauna_nb.contours.track", "fauna_nb.contours.contour_track"),
     ("fauna_nb.contours.relax", "fauna_nb.contours.relaxation"),
     ("fauna_nb.motion.compare", "fauna_nb.motion.comparison"),

@@ -3,9 +3,15 @@ camera motion.
 
 The main entry points are :func:`anchor_tracks` (attach contour vertices to
 segments in an anchor frame), :func:`interpolate_keyframes` (initial motion)
-and :func:`pull` (fit the model to the contours in every other frame).
+and :func:`pull` (fit the model to the contours in every other frame; the
+frame-to-frame driver lives in :mod:`.pull_driver`, so that no module has the
+name of a function here; ``fauna_nb.capture.pull`` from before the rename
+still imports, as an alias of that module).
 """
 
+import sys as _sys
+
+from . import pull_driver as _pull_driver
 from .anchors import WORLD, Anchors, anchor_points, anchor_tracks, candidate_mask
 from .camera import Camera, OrthographicCamera, PerspectiveCamera, camera_from_dict
 from .camera_motion import (
@@ -19,10 +25,13 @@ from .fit import FitTarget, fit_camera, fit_pose, target_residuals
 from .keyframes import KeyFrames, interpolate_keyframes
 from .keypoint_pull import KeypointPull, pull_keypoints
 from .occlusion import hidden_anchors, volume_arrays
-from .pull import PullResult, prepare_problem, pull
+from .pull_driver import PullResult, prepare_problem, pull
 from .pull_settings import ADJUST_FLAGS, PullSettings, resolve_settings, segment_chains
 from .render import render_frames, segment_colours, visibility, write_video
 from .synthetic import GAITS, LIMBS, SyntheticGait, hoof_positions, horse_gait, horse_walk
+
+# imports written before the rename (``from fauna_nb.capture.pull import PullResult``)
+_sys.modules.setdefault(__name__ + ".pull", _pull_driver)
 
 __all__ = [
     "ADJUST_FLAGS",

@@ -26,7 +26,7 @@ from fauna_nb.model.skeleton import Skeleton
 
 from .anchors import Anchors
 from .keyframes import KeyFrames
-from .pull import PullResult, pull
+from .pull_driver import PullResult, pull
 from .pull_settings import PullSettings
 
 __all__ = [

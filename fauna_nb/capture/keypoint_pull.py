@@ -17,8 +17,8 @@ import numpy as np
 from fauna_nb.model.motion import Motion
 from fauna_nb.model.skeleton import Skeleton
 
-from .anchors import anchor_points
-from .pull import PullResult, pull
+from .anchors import anchor_points, pixel_array
+from .pull_driver import PullResult, pull
 from .pull_settings import PullSettings
 
 __all__ = ["KeypointPull", "default_keypoint_settings", "match_bodyparts", "pull_keypoints"]
@@ -180,9 +180,7 @@ def pull_keypoints(
     """
     from .anchors import _pose_arrays
 
-    pts_all = np.asarray(points, dtype=float)
-    if pts_all.ndim != 3 or pts_all.shape[2] != 2:
-        raise ValueError(f"points must have shape (n_frames, n_bodyparts, 2), got {pts_all.shape}")
+    pts_all = pixel_array(points, 3, "points")
     n_frames = pts_all.shape[0]
     if len(bodyparts) != pts_all.shape[1]:
         raise ValueError(f"{len(bodyparts)} bodyparts for {pts_all.shape[1]} tracks")

@@ -544,7 +544,7 @@ def lsq_pull_frame(problem, angles, root_t, target_px, weight, theta_prev, theta
 
     Parameters
     ----------
-    problem : fauna_nb.capture.pull._Problem
+    problem : fauna_nb.capture.pull_driver._Problem
     angles : ndarray, shape (n_segments, 3)
         Initial joint rotations (radians); overwritten with the result.
     root_t : ndarray, shape (3,)

@@ -474,7 +474,7 @@ def torque_pull_frame(problem, angles, root_t, target_px, weight, *, n_iteration
 
     Parameters
     ----------
-    problem : fauna_nb.capture.pull._Problem
+    problem : fauna_nb.capture.pull_driver._Problem
         Arrays prepared once per pull (skeleton, anchors, settings, camera).
     angles : ndarray, shape (n_segments, 3)
         Initial joint rotations, radians; overwritten with the result.
